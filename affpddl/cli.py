@@ -1,0 +1,186 @@
+"""The `affpddl` command line: click commands over the library, nothing more.
+
+Every command reads its files through `affpddl.frontend.load`; a fault in the
+user's input is printed as `FILE:LINE:COL: error: message` with the source
+line and a caret, and ends with exit code 2 (see affpddl.exitcodes).
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from functools import wraps
+from pathlib import Path
+
+import click
+
+from affpddl import __version__, exitcodes
+from affpddl.diagnostics import Diagnostic, DiagnosticError
+from affpddl.export import domain_text, plain_domain, plain_problem, problem_text
+from affpddl.frontend import Task, load
+
+
+class _Exit(Exception):
+    def __init__(self, code: int) -> None:
+        self.code = code
+
+
+def _print_diagnostics(items) -> None:
+    for d in items:
+        click.echo(d.render(), err=True)
+
+
+def _command(fn):
+    """Run a command body, turning diagnostics into exit 2 and bugs into exit 70."""
+
+    @wraps(fn)
+    def run(*args, **kwargs):
+        ctx = click.get_current_context()
+        debug = ctx.find_root().params.get("debug", False)
+        try:
+            fn(*args, **kwargs)
+        except DiagnosticError as exc:
+            _print_diagnostics(exc.diagnostics)
+            errors = sum(1 for d in exc.diagnostics if d.is_error)
+            if errors > 1:
+                click.echo(f"{errors} errors", err=True)
+            ctx.exit(exitcodes.BAD_INPUT)
+        except _Exit as exc:
+            ctx.exit(exc.code)
+        except (click.exceptions.Exit, click.ClickException, click.Abort):
+            raise
+        except KeyboardInterrupt:
+            click.echo("affpddl: interrupted", err=True)
+            ctx.exit(130)
+        except Exception as exc:  # a bug: never a user's fault
+            if debug:
+                traceback.print_exc()
+            else:
+                click.echo(
+                    f"affpddl: internal error: {type(exc).__name__}: {exc} (run with --debug for a traceback)",
+                    err=True,
+                )
+            ctx.exit(exitcodes.INTERNAL)
+
+    return run
+
+
+def _load(domain: str, problem: str | None) -> Task:
+    task = load(domain, problem)
+    _print_diagnostics(task.diagnostics)
+    return task
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, prog_name="affpddl")
+@click.option("--debug", is_flag=True, help="Show a traceback when affpddl itself fails (exit code 70).")
+def main(debug: bool) -> None:
+    """affpddl: affordance-based planning for robot tool use.
+
+    Reads PDDL (STRIPS to ADL, with action costs) extended with :semantics
+    RelationTuples, properties, attachments and a :scene.  See docs/language.md.
+
+    \b
+    Exit codes:
+      0   success (check passed, file written)
+      1   no plan exists / search exhausted
+      2   bad usage or bad input (FILE:LINE:COL: error: ...)
+      3   a time or size limit was reached
+      70  internal error (use --debug for a traceback)
+    """
+
+
+@main.command()
+@click.argument("domain", type=click.Path(dir_okay=False))
+@click.argument("problem", type=click.Path(dir_okay=False), required=False)
+@_command
+def check(domain: str, problem: str | None) -> None:
+    """Parse and check DOMAIN (and PROBLEM against it).
+
+    Prints a one-line summary, or every error found as FILE:LINE:COL: error:
+    with the source line and a caret (exit code 2).  Warnings (a requirement
+    used but not declared, say) are printed and do not fail the check.
+
+    \b
+    Example:
+      affpddl check domains/tooluse.pddl problems/push-screwdriver.pddl
+    """
+    task = _load(domain, problem)
+    click.echo(summary(task))
+
+
+def summary(task: Task) -> str:
+    d = task.domain
+    n_types = len(d.types.types) - 1
+    n_tuples = sum(len(p.semantics) for p in d.predicates.values()) + sum(len(a.semantics) for a in d.actions)
+    parts = [
+        f"domain {d.name}: {_n(n_types, 'type')}, {_n(len(d.predicates), 'predicate')}, "
+        f"{_n(len(d.actions), 'action')}, {_n(n_tuples, 'RelationTuple')}"
+    ]
+    if d.properties:
+        parts[0] += f", {_n(len(d.properties), 'property', 'properties')}"
+    p = task.problem
+    if p is not None:
+        text = f"problem {p.name}: {_n(len(p.objects), 'object')}, {_n(len(p.init), 'initial fact')}"
+        if p.scene is not None:
+            scene = p.scene
+            text += (
+                f", {_n(len(scene.bodies), 'scene body', 'scene bodies')}, {_n(len(scene.obstacles), 'obstacle')}, "
+                f"{_n(len(scene.regions), 'region')}, {'a robot' if scene.robot else 'no robot'}"
+            )
+        parts.append(text)
+    return "ok: " + "; ".join(parts)
+
+
+def _n(n: int, word: str, plural: str | None = None) -> str:
+    return f"{n} {word if n == 1 else (plural or word + 's')}"
+
+
+@main.command()
+@click.argument("domain", type=click.Path(dir_okay=False))
+@click.argument("problem", type=click.Path(dir_okay=False), required=False)
+@click.option("--pddl", "fmt", flag_value="pddl", default=True, help="Write plain PDDL (the default and only format).")
+@click.option(
+    "-o", "--output", "out_dir", type=click.Path(file_okay=False),
+    help="Folder for the exported files (named like the inputs); without it the domain goes to standard output.",
+)
+@_command
+def export(domain: str, problem: str | None, fmt: str, out_dir: str | None) -> None:
+    """Write DOMAIN (and PROBLEM) as plain PDDL for other planners.
+
+    Semantics, properties, relations, attachments and the scene are removed;
+    everything else is kept, and the requirements the files really use are
+    declared.  Fast Downward's translator and the `pddl` package read the result.
+
+    \b
+    Example:
+      affpddl export domains/tooluse.pddl problems/push-screwdriver.pddl --pddl -o plain/
+    """
+    task = _load(domain, problem)
+    texts = [(Path(domain), domain_text(plain_domain(task.domain)))]
+    if task.problem is not None:
+        texts.append((Path(problem), problem_text(plain_problem(task.problem, task.domain))))
+    if out_dir is None:
+        if len(texts) > 1:
+            raise click.UsageError("exporting a problem needs -o DIR (two files are written)")
+        click.echo(texts[0][1], nl=False)
+        return
+    folder = Path(out_dir)
+    targets = [(folder / source.name, text) for source, text in texts]
+    if len(targets) == 2 and targets[0][0].name == targets[1][0].name:
+        targets[1] = (folder / ("problem-" + targets[1][0].name), targets[1][1])
+    for (source, _), (target, _) in zip(texts, targets):
+        if target.exists() and target.resolve() == source.resolve():
+            raise DiagnosticError([Diagnostic.at_file(str(target), "refusing to overwrite an input file; choose another -o folder")])
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for target, text in targets:
+            target.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise DiagnosticError([Diagnostic.at_file(str(exc.filename or folder), f"cannot write: {exc.strerror}")]) from None
+    for target, _ in targets:
+        click.echo(f"wrote {target}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,215 @@
+"""Parse domain and problem files into the AST, with syntax errors in PDDL terms.
+
+The grammar is the data file `pddl.lark` beside this module.  lark's LALR
+parser runs with the AST builder inline, so no parse tree is built.  When lark
+stops, its parser stack still holds every form that was opened and not closed;
+`_describe_syntax_error` reads that stack to say, for example,
+"expected ')' to close '(:action pull' (opened at 12:3), found ':effect'".
+"""
+
+from __future__ import annotations
+
+import threading
+from importlib import resources
+from pathlib import Path
+
+from lark import Lark, Token
+from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
+
+from affpddl.diagnostics import Diagnostic, DiagnosticError, Diagnostics, Severity, Source, Span, did_you_mean
+from affpddl.grammar import ast
+from affpddl.grammar.transformer import AstBuilder, Header
+
+_lock = threading.Lock()
+_parser: Lark | None = None
+_builder = AstBuilder()
+
+# How each terminal is named in a message.
+_TERMINAL_WORDS = {
+    "LPAR": "'('",
+    "RPAR": "')'",
+    "DASH": "'-'",
+    "EQUALS": "'='",
+    "NAME": "a name",
+    "VARIABLE": "a ?variable",
+    "KEYWORD": "a :keyword",
+    "NUMBER": "a number",
+    "STRING": "a \"string\"",
+    "METRIC_OP": "an operator (+ - * /)",
+    "$END": "the end of the file",
+}
+
+# What may follow '(' at the top of a domain or problem, and inside an action.
+DOMAIN_SECTIONS = (
+    ":requirements", ":types", ":constants", ":predicates", ":functions",
+    ":properties", ":relations", ":attachments", ":action",
+)
+PROBLEM_SECTIONS = (":domain", ":requirements", ":objects", ":init", ":goal", ":metric", ":scene")
+ACTION_PARTS = (":parameters", ":precondition", ":effect", ":semantics")
+
+# Parts of PDDL beyond what affpddl plans with: named, so that a user is told
+# the feature is out of scope rather than that the file is malformed.
+UNSUPPORTED = {
+    ":durative-action": "durative actions (PDDL 2.1) are not supported",
+    ":derived": "derived predicates (PDDL 2.2) are not supported",
+    ":constraints": "state-trajectory constraints (PDDL 3) are not supported",
+    ":process": "processes (PDDL+) are not supported",
+    ":event": "events (PDDL+) are not supported",
+    "decrease": "numeric effects other than 'increase' of an action cost are not supported",
+    "assign": "numeric effects other than 'increase' of an action cost are not supported",
+    "scale-up": "numeric effects other than 'increase' of an action cost are not supported",
+    "scale-down": "numeric effects other than 'increase' of an action cost are not supported",
+    "preference": "preferences (PDDL 3) are not supported",
+}
+
+
+def _get_parser() -> Lark:
+    global _parser
+    if _parser is None:
+        grammar = resources.files("affpddl.grammar").joinpath("pddl.lark").read_text(encoding="utf-8")
+        _parser = Lark(grammar, parser="lalr", lexer="contextual", transformer=_builder, start="start")
+    return _parser
+
+
+def parse_source(source: Source, diagnostics: Diagnostics) -> ast.Domain | ast.Problem:
+    """Parse one file.  Warnings and recoverable errors go to `diagnostics`;
+    a syntax error raises `DiagnosticError` with everything found so far."""
+    with _lock:
+        parser = _get_parser()
+        _builder.reset(source, diagnostics)
+        try:
+            return parser.parse(source.text)
+        except UnexpectedInput as exc:
+            diagnostics.extend([_describe_syntax_error(source, exc)])
+            raise DiagnosticError(diagnostics.sorted()) from None
+
+
+def parse_file(path: str | Path, diagnostics: Diagnostics) -> ast.Domain | ast.Problem:
+    return parse_source(Source.read(path), diagnostics)
+
+
+# ------------------------------------------------------------------ errors --
+
+
+def _end_span(source: Source) -> Span:
+    """The position just after the last character that is not blank or a comment."""
+    text = source.text
+    lines = text.splitlines() or [""]
+    for index in range(len(lines) - 1, -1, -1):
+        code = lines[index].split(";", 1)[0].rstrip()
+        if code:
+            return Span(source, index + 1, len(code) + 1, index + 1, len(code) + 2)
+    return Span(source, 1, 1, 1, 2)
+
+
+def _token_span(source: Source, tok: Token) -> Span:
+    return Span(source, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + 1)
+
+
+def _open_forms(exc: UnexpectedToken) -> list[tuple[Token, str]]:
+    """The forms still open when the parser stopped, outermost first, each as
+    its '(' token and a short description such as '(:action pull'."""
+    try:
+        stack = exc.interactive_parser.parser_state.value_stack
+    except AttributeError:
+        return []
+    forms: list[tuple[Token, str]] = []
+    for index, item in enumerate(stack):
+        if isinstance(item, Token) and item.type == "RPAR":
+            # A ')' not yet reduced (the parser stopped on the token after it) closes a form.
+            if forms:
+                forms.pop()
+        elif isinstance(item, Token) and item.type == "LPAR":
+            words = []
+            for follower in stack[index + 1 : index + 3]:
+                if isinstance(follower, Token) and follower.type not in ("LPAR", "RPAR"):
+                    words.append(str(follower))
+                elif isinstance(follower, Header):
+                    words.append(f"({follower.kind} {follower.name.text})")
+                else:
+                    break
+            forms.append((item, "(" + " ".join(words)))
+    return forms
+
+
+def _found(tok: Token) -> str:
+    return "the end of the file" if tok.type == "$END" else f"'{tok}'"
+
+
+def _terminal_word(name: str) -> str:
+    """How a terminal is named in a message: a class of token, or a keyword's text."""
+    if name in _TERMINAL_WORDS:
+        return _TERMINAL_WORDS[name]
+    for term in _get_parser().terminals:
+        if term.name == name and term.pattern.type == "str":
+            return f"'{term.pattern.value}'"
+    return ""
+
+
+def _part_choices(forms: list[tuple[Token, str]], tok: Token) -> tuple[str, tuple[str, ...]] | None:
+    """If `tok` stands where a section or an action part is expected, the kind and the known names."""
+    head = forms[-1][1].lower()
+    if head.startswith("(:action") and tok.type == "KEYWORD":
+        return "action part", ACTION_PARTS
+    if head == "(" and len(forms) == 2:
+        outer = forms[0][1].lower()
+        if outer.startswith("(define (domain"):
+            return "domain section", DOMAIN_SECTIONS
+        if outer.startswith("(define (problem"):
+            return "problem section", PROBLEM_SECTIONS
+    return None
+
+
+def _describe_syntax_error(source: Source, exc: UnexpectedInput) -> Diagnostic:
+    if isinstance(exc, UnexpectedCharacters):
+        char = source.text[exc.pos_in_stream] if exc.pos_in_stream < len(source.text) else ""
+        span = Span(source, exc.line, exc.column, exc.line, exc.column + 1)
+        if char == '"':
+            message = "unterminated string: a string must end with '\"' on the same line"
+        elif char in "<>":
+            message = "numeric conditions are not supported (affpddl reads action costs only)"
+        else:
+            message = f"unexpected character '{char}'"
+        return Diagnostic(Severity.ERROR, span, message)
+
+    assert isinstance(exc, UnexpectedToken)
+    tok = exc.token
+    span = _end_span(source) if tok.type == "$END" else _token_span(source, tok)
+    try:
+        accepts = set(exc.interactive_parser.accepts())
+    except Exception:  # pragma: no cover - depends on lark offering an interactive parser
+        accepts = set(exc.expected)
+    forms = _open_forms(exc)
+    text = str(tok)
+
+    def error(message: str) -> Diagnostic:
+        return Diagnostic(Severity.ERROR, span, message)
+
+    if not forms:
+        if tok.type == "$END":
+            return error("the file is empty: expected '(define (domain NAME) ...' or '(define (problem NAME) ...'")
+        return error(f"expected '(define', found {_found(tok)}")
+    if text.lower() in UNSUPPORTED:
+        return error(UNSUPPORTED[text.lower()])
+
+    choices = _part_choices(forms, tok)
+    if choices is not None and text.lower() not in choices[1]:
+        kind, names = choices
+        hint = did_you_mean(text, names)
+        return error(f"unknown {kind} '{text}'{hint}" if hint else f"unknown {kind} '{text}'; expected one of {', '.join(names)}")
+
+    opener, form = forms[-1]
+    where = f"{opener.line}:{opener.column}"
+    if "RPAR" in accepts and tok.type != "RPAR":
+        return error(f"expected ')' to close '{form}' (opened at {where}), found {_found(tok)}")
+
+    words = [w for w in (_terminal_word(a) for a in sorted(accepts, key=lambda n: (n != "LPAR", n))) if w]
+    if len(words) > 6:
+        wanted = ", ".join(words[:6]) + ", ..."
+    elif len(words) > 1:
+        wanted = "one of " + ", ".join(words)
+    else:
+        wanted = words[0] if words else "something else"
+    if tok.type == "RPAR":
+        return error(f"'{form}' (opened at {where}) ends too early: expected {wanted}, found ')'")
+    return error(f"expected {wanted} in '{form}', found {_found(tok)}")

@@ -1,0 +1,1 @@
+"""Semantic attachments: geometric predicates and relations evaluated on the scene."""
