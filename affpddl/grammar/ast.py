@@ -1,7 +1,8 @@
 """The syntax tree of a domain or problem file, exactly as written.
 
-Every node is a frozen dataclass that carries the `Span` of its source text.
-Spans do not take part in equality, so two files that say the same thing in
+Every node is a frozen dataclass that carries the `Span` of its source text
+(None only in nodes built by hand, as test fixtures do).  Spans do not take
+part in equality, so two files that say the same thing in
 different layouts give equal trees.  Names keep the spelling they were written
 with; the compile pass (affpddl.model) resolves them case-insensitively.
 """
@@ -15,7 +16,7 @@ from affpddl.diagnostics import Source, Span
 
 
 def _span():
-    return field(compare=False, repr=False)
+    return field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -251,8 +252,8 @@ class Domain:
     relations: tuple[Ident, ...]
     attachments: tuple[AttachmentDecl, ...]
     actions: tuple[ActionDecl, ...]
-    sections: tuple[Section, ...] = field(compare=False, repr=False)
-    source: Source = field(compare=False, repr=False)
+    sections: tuple[Section, ...] = field(default=(), compare=False, repr=False)
+    source: Source | None = field(default=None, compare=False, repr=False)
     span: Span = _span()
 
 
@@ -303,6 +304,6 @@ class Problem:
     goal: Formula | None
     metric: Metric | None
     scene: tuple[Datum, ...] | None
-    sections: tuple[Section, ...] = field(compare=False, repr=False)
-    source: Source = field(compare=False, repr=False)
+    sections: tuple[Section, ...] = field(default=(), compare=False, repr=False)
+    source: Source | None = field(default=None, compare=False, repr=False)
     span: Span = _span()

@@ -558,10 +558,11 @@ class ProblemCompiler(_Compiler):
         metric = self.compile_metric(a.metric) if a.metric is not None else None
         all_objects = {self.object_names[k]: t for k, t in self.objects.items()}
         scene = None
+        named: set[str] = set()
         if a.scene is not None:
             self.use(":semantics", a.span)
-            scene = compile_scene(a, self.domain, all_objects, self.d)
-        self.check_geometry(scene, all_objects)
+            scene, named = compile_scene(a, self.domain, all_objects, self.d)
+        self.check_geometry(scene, all_objects, named)
         declared = req.closure(dom.requirements + requirements) | {":strips"}
         self.warn_undeclared(declared)
         return m.Problem(
@@ -619,7 +620,7 @@ class ProblemCompiler(_Compiler):
             return self.function_term(node, _Scope(), "the metric")
         return m.MetricOp(node.op, tuple(self._metric_expr(a) for a in node.args))
 
-    def check_geometry(self, scene, all_objects: dict[str, tuple[str, ...]]) -> None:
+    def check_geometry(self, scene, all_objects: dict[str, tuple[str, ...]], named: set[str]) -> None:
         """Objects that can be an argument of a geometric attachment need geometry in :scene."""
         needs: dict[str, dict[str, tuple[str, str]]] = {}  # object -> slot kind -> (predicate, evaluator)
         for attachment in self.domain.attachments.values():
@@ -639,7 +640,7 @@ class ProblemCompiler(_Compiler):
         have = {"body": set(scene.bodies), "region": set(scene.regions), "robot": {scene.robot.name} if scene.robot else set()}
         for obj, slots in needs.items():
             for slot, (pred, evaluator) in slots.items():
-                if obj not in have[slot]:
+                if obj not in have[slot] and obj not in named:
                     entry = "robot" if slot == "robot" else slot
                     self.d.error(
                         self._object_span(obj),

@@ -144,6 +144,7 @@ class SceneReader:
         self.objects = {name.lower(): name for name in objects}
         self.d = d
         self.folder = Path(problem.source.name).parent
+        self.named: set[str] = set()  # every entry's name, valid or not
 
     def fail(self, span: Span, message: str):
         self.d.error(span, message)
@@ -160,6 +161,7 @@ class SceneReader:
             try:
                 kind, name, attrs = self.entry(entry)
                 key = name.text.lower()
+                self.named.add(name.text)
                 if key in seen:
                     first = seen[key]
                     self.fail(name.span, f"'{name.text}' is in the scene twice (first at {first.line}:{first.column})")
@@ -418,5 +420,9 @@ def _quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, 
     )
 
 
-def compile_scene(problem: ast.Problem, domain, objects: dict[str, tuple[str, ...]], d: Diagnostics) -> Scene:
-    return SceneReader(problem, domain, objects, d).read(problem.scene or ())
+def compile_scene(problem: ast.Problem, domain, objects: dict[str, tuple[str, ...]], d: Diagnostics) -> tuple[Scene, set[str]]:
+    """The scene, and the names of all its entries (those with errors too, so
+    that no follow-on 'needs geometry' error is reported for them)."""
+    reader = SceneReader(problem, domain, objects, d)
+    scene = reader.read(problem.scene or ())
+    return scene, {reader.objects.get(n.lower(), n) for n in reader.named}
