@@ -139,12 +139,16 @@ class Diagnostics:
         return any(d.is_error for d in self._items)
 
     def sorted(self) -> list[Diagnostic]:
-        """Errors and warnings in file order (stable for the same position)."""
+        """Errors and warnings file by file, in the order the files were first
+        reported on, and by position within a file (stable for the same position)."""
+        files: dict[str, int] = {}
+        for d in self._items:
+            files.setdefault(d.span.source.name if d.span else d.file, len(files))
 
         def key(d: Diagnostic) -> tuple:
             if d.span is None:
-                return (d.file, 0, 0)
-            return (d.span.source.name, d.span.line, d.span.column)
+                return (files[d.file], 0, 0)
+            return (files[d.span.source.name], d.span.line, d.span.column)
 
         return sorted(self._items, key=key)
 

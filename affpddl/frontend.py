@@ -26,52 +26,31 @@ class Task:
 
 
 def _parse(path: str | Path, want: type, diagnostics: Diagnostics):
+    """The file's AST, or None when it cannot be read or parsed (the fault is in `diagnostics`)."""
     try:
-        source = Source.read(path)
-        tree = parse_source(source, diagnostics)
+        tree = parse_source(Source.read(path), diagnostics)
     except DiagnosticError as exc:
-        return None, exc.diagnostics
+        known = {id(d) for d in diagnostics}  # a parse error is already collected; an unreadable file is not
+        diagnostics.extend(d for d in exc.diagnostics if id(d) not in known)
+        return None
     if not isinstance(tree, want):
         found = "a problem" if isinstance(tree, ast.Problem) else "a domain"
         expected = "a domain" if want is ast.Domain else "a problem"
         diagnostics.error(tree.span, f"expected {expected} file, but this is {found}")
-        return None, []
-    return tree, []
+        return None
+    return tree
 
 
 def load(domain_path: str | Path, problem_path: str | Path | None = None) -> Task:
     diagnostics = Diagnostics()
-    domain_ast, fatal = _parse(domain_path, ast.Domain, diagnostics)
-    problem_ast = None
-    fatal_problem: list[Diagnostic] = []
-    if problem_path is not None:
-        problem_diags = Diagnostics()
-        problem_ast, fatal_problem = _parse(problem_path, ast.Problem, problem_diags)
-        problem_items = list(problem_diags)
-    else:
-        problem_items = []
+    domain_ast = _parse(domain_path, ast.Domain, diagnostics)
+    problem_ast = _parse(problem_path, ast.Problem, diagnostics) if problem_path is not None else None
     if domain_ast is None:
-        _fail(diagnostics, fatal, problem_items, fatal_problem)
+        raise DiagnosticError(diagnostics.sorted())
     domain = compile_domain(domain_ast, diagnostics)
-    problem = None
-    if problem_ast is not None:
-        diagnostics.extend(problem_items)
-        problem_items = []
-        if not diagnostics.has_errors:
-            problem = compile_problem(problem_ast, domain, diagnostics)
-        else:
-            # The domain has errors: check the problem against what compiled, to
-            # report its own faults too, but do not hand out a model.
-            compile_problem(problem_ast, domain, diagnostics)
-    if diagnostics.has_errors or fatal_problem:
-        _fail(diagnostics, [], problem_items, fatal_problem)
+    # A problem is checked even when its domain has errors, to report its own
+    # faults in the same run; no model is handed out then.
+    problem = compile_problem(problem_ast, domain, diagnostics) if problem_ast is not None else None
+    if diagnostics.has_errors or (problem_path is not None and problem_ast is None):
+        raise DiagnosticError(diagnostics.sorted())
     return Task(domain, problem, tuple(diagnostics.sorted()))
-
-
-def _fail(diagnostics: Diagnostics, fatal, problem_items, fatal_problem) -> None:
-    items = list(diagnostics.sorted()) if not fatal else list(fatal)
-    seen = set(map(id, items))
-    for d in list(problem_items) + list(fatal_problem):
-        if id(d) not in seen:
-            items.append(d)
-    raise DiagnosticError(items)

@@ -1,0 +1,5 @@
+"""`python -m affpddl` runs the command line."""
+
+from affpddl.cli import main
+
+main(prog_name="affpddl")
