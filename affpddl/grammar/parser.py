@@ -9,6 +9,7 @@ stops, its parser stack still holds every form that was opened and not closed;
 
 from __future__ import annotations
 
+import re
 import threading
 from importlib import resources
 from pathlib import Path
@@ -106,30 +107,37 @@ def _token_span(source: Source, tok: Token) -> Span:
     return Span(source, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + 1)
 
 
-def _open_forms(exc: UnexpectedToken) -> list[tuple[Token, str]]:
+def _read_stack(exc: UnexpectedToken) -> tuple[list[tuple[Token, str, Token | None]], tuple[Token, str, Token] | None]:
     """The forms still open when the parser stopped, outermost first, each as
-    its '(' token and a short description such as '(:action pull'."""
+    its '(' token, a short description such as '(:action pull' and the token
+    of its head word (None when it has none); and the outermost form if the
+    parser had already closed it, with the ')' that closed it."""
     try:
         stack = exc.interactive_parser.parser_state.value_stack
     except AttributeError:
-        return []
-    forms: list[tuple[Token, str]] = []
+        return [], None
+    forms: list[tuple[Token, str, Token | None]] = []
+    closed: tuple[Token, str, Token] | None = None
     for index, item in enumerate(stack):
         if isinstance(item, Token) and item.type == "RPAR":
             # A ')' not yet reduced (the parser stopped on the token after it) closes a form.
             if forms:
-                forms.pop()
+                opener, form, _ = forms.pop()
+                if not forms:
+                    closed = (opener, form, item)
         elif isinstance(item, Token) and item.type == "LPAR":
             words = []
+            head = None
             for follower in stack[index + 1 : index + 3]:
                 if isinstance(follower, Token) and follower.type not in ("LPAR", "RPAR"):
                     words.append(str(follower))
+                    head = head or follower
                 elif isinstance(follower, Header):
                     words.append(f"({follower.kind} {follower.name.text})")
                 else:
                     break
-            forms.append((item, "(" + " ".join(words)))
-    return forms
+            forms.append((item, "(" + " ".join(words), head))
+    return forms, (closed if not forms else None)
 
 
 def _found(tok: Token) -> str:
@@ -146,7 +154,7 @@ def _terminal_word(name: str) -> str:
     return ""
 
 
-def _part_choices(forms: list[tuple[Token, str]], tok: Token) -> tuple[str, tuple[str, ...]] | None:
+def _part_choices(forms: list[tuple[Token, str, Token | None]], tok: Token) -> tuple[str, tuple[str, ...]] | None:
     """If `tok` stands where a section or an action part is expected, the kind and the known names."""
     head = forms[-1][1].lower()
     if head.startswith("(:action") and tok.type == "KEYWORD":
@@ -164,9 +172,10 @@ def _describe_syntax_error(source: Source, exc: UnexpectedInput) -> Diagnostic:
     if isinstance(exc, UnexpectedCharacters):
         char = source.text[exc.pos_in_stream] if exc.pos_in_stream < len(source.text) else ""
         span = Span(source, exc.line, exc.column, exc.line, exc.column + 1)
+        before = source.text[: exc.pos_in_stream].rstrip()
         if char == '"':
             message = "unterminated string: a string must end with '\"' on the same line"
-        elif char in "<>":
+        elif char in "<>" and before.endswith("("):
             message = "numeric conditions are not supported (affpddl reads action costs only)"
         else:
             message = f"unexpected character '{char}'"
@@ -179,7 +188,7 @@ def _describe_syntax_error(source: Source, exc: UnexpectedInput) -> Diagnostic:
         accepts = set(exc.interactive_parser.accepts())
     except Exception:  # pragma: no cover - depends on lark offering an interactive parser
         accepts = set(exc.expected)
-    forms = _open_forms(exc)
+    forms, closed = _read_stack(exc)
     text = str(tok)
 
     def error(message: str) -> Diagnostic:
@@ -187,10 +196,29 @@ def _describe_syntax_error(source: Source, exc: UnexpectedInput) -> Diagnostic:
 
     if not forms:
         if tok.type == "$END":
-            return error("the file is empty: expected '(define (domain NAME) ...' or '(define (problem NAME) ...'")
+            what = "holds only comments" if source.text.strip() else "is empty"
+            return error(f"the file {what}: expected '(define (domain NAME) ...' or '(define (problem NAME) ...'")
+        if closed is not None:
+            # The whole file's form is complete and more follows: a ')' too many.
+            opener, form, closer = closed
+            opened = f"{opener.line}:{opener.column}"
+            if tok.type == "RPAR":
+                return error(f"unmatched ')': '{form}' (opened at {opened}) was already closed at {closer.line}:{closer.column}")
+            if tok.type == "LPAR" and re.match(r"\(\s*define\b", source.text[tok.start_pos :], re.IGNORECASE):
+                return error(f"a second '(define' after '{form}' (opened at {opened}); a file holds one domain or one problem")
+            return Diagnostic(
+                Severity.ERROR,
+                _token_span(source, closer),
+                f"this ')' closes '{form}' (opened at {opened}), but the file goes on at {tok.line}:{tok.column}; "
+                f"is there one ')' too many?",
+            )
         return error(f"expected '(define', found {_found(tok)}")
     if text.lower() in UNSUPPORTED:
         return error(UNSUPPORTED[text.lower()])
+    head = forms[-1][2]
+    if head is not None and head.type == "NAME" and str(head).lower() in UNSUPPORTED and tok.type in ("LPAR", "NUMBER"):
+        # (decrease (total-cost) 1) reads as an atom until its first argument.
+        return Diagnostic(Severity.ERROR, _token_span(source, head), UNSUPPORTED[str(head).lower()])
 
     choices = _part_choices(forms, tok)
     if choices is not None and text.lower() not in choices[1]:
@@ -198,7 +226,7 @@ def _describe_syntax_error(source: Source, exc: UnexpectedInput) -> Diagnostic:
         hint = did_you_mean(text, names)
         return error(f"unknown {kind} '{text}'{hint}" if hint else f"unknown {kind} '{text}'; expected one of {', '.join(names)}")
 
-    opener, form = forms[-1]
+    opener, form, _ = forms[-1]
     where = f"{opener.line}:{opener.column}"
     if "RPAR" in accepts and tok.type != "RPAR":
         return error(f"expected ')' to close '{form}' (opened at {where}), found {_found(tok)}")

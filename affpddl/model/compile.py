@@ -177,7 +177,8 @@ class _Compiler:
         fn = self.functions.get(node.name.key)
         args = tuple(self.term(a, scope, where) for a in node.args)
         if fn is None:
-            hint = did_you_mean(node.name.text, (f.name for f in self.functions.values()))
+            pool = (f.name for f in self.functions.values())
+            hint = did_you_mean(node.name.text, pool) or "; declare it in the domain's (:functions ...)"
             self.d.error(node.name.span, f"undeclared function '{node.name.text}'{hint}")
             return m.FunctionTerm(node.name.text, tuple(a for a, _ in args), node.span)
         if len(args) != len(fn.params):
@@ -356,7 +357,7 @@ class DomainCompiler(_Compiler):
         if decl.semantics is None or pred is None or pred.span is not decl.span:
             return
         scope = _Scope(pred.params)
-        tuples = self.relation_tuples(decl.semantics, scope, f"predicate '{pred.name}'", action=None)
+        tuples = self.relation_tuples(decl.semantics, scope, f"the :semantics of predicate '{pred.name}'", action=None)
         self.predicates[decl.name.key] = m.Predicate(pred.name, pred.params, tuples, pred.span)
 
     def declare_function(self, decl: ast.FunctionDecl) -> None:
@@ -492,7 +493,7 @@ class DomainCompiler(_Compiler):
         costs: list[m.CostEffect] = []
         if decl.effect is not None:
             self.effect(decl.effect, scope, where, (), m.TRUTH, effects, costs)
-        semantics = self.relation_tuples(decl.semantics or (), scope, where, action=name)
+        semantics = self.relation_tuples(decl.semantics or (), scope, f"the :semantics of {where}", action=name)
         if decl.effect is None and decl.semantics is None:
             self.d.warning(decl.name.span, f"action '{name}' has neither :effect nor :semantics: it changes nothing")
         return m.Action(name, params, pre, tuple(effects), tuple(costs), semantics, decl.span)

@@ -158,10 +158,13 @@ class SceneReader:
         regions: dict[str, Region] = {}
         seen: dict[str, Span] = {}
         for entry in data:
+            # The name is taken before the entry is checked: an entry whose kind
+            # or attribute is wrong still names its object.
+            if isinstance(entry, ast.DatumList) and len(entry.items) > 1 and isinstance(entry.items[1], ast.Ident):
+                self.named.add(entry.items[1].text)
             try:
                 kind, name, attrs = self.entry(entry)
                 key = name.text.lower()
-                self.named.add(name.text)
                 if key in seen:
                     first = seen[key]
                     self.fail(name.span, f"'{name.text}' is in the scene twice (first at {first.line}:{first.column})")
@@ -362,7 +365,8 @@ class SceneReader:
     def numbers(self, datum: ast.Datum, counts: tuple[int, ...], what: str) -> tuple[float, ...]:
         items = self.list_of(datum, what)
         if len(items) not in counts:
-            self.fail(_span(datum), f"expected {what}, with {' or '.join(map(str, counts))} numbers, not {len(items)}")
+            wanted = " or ".join(map(str, counts)) if len(counts) < 3 else ", ".join(map(str, counts[:-1])) + f" or {counts[-1]}"
+            self.fail(_span(datum), f"expected {what}, with {wanted} numbers, not {len(items)}")
         return tuple(self.number(i) for i in items)
 
     def number(self, datum: ast.Datum) -> float:

@@ -1,0 +1,2 @@
+; A domain file that holds nothing but comments.
+; (define (domain d))

@@ -1,0 +1,4 @@
+; domain: domains/plain.pddl
+(define (domain other)
+  (:requirements :strips)
+  (:predicates (p ?x)))

@@ -1,0 +1,10 @@
+(define (domain d)
+  (:requirements :strips)
+  (:predicates (p ?x))
+  (:action a
+    :parameters (?x)
+    :precondition (p ?x)
+    :effect (not (p ?x)))
+  (:action A
+    :parameters (?x)
+    :effect (p ?x)))

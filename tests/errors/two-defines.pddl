@@ -1,0 +1,8 @@
+(define (domain d)
+  (:requirements :strips)
+  (:predicates (p ?x)))
+(define (problem p)
+  (:domain d)
+  (:objects a)
+  (:init)
+  (:goal (p a)))

@@ -1,0 +1,7 @@
+(define (domain d)
+  (:requirements :strips)
+  (:predicates (on ?x ?y) (clear ?x))
+  (:action a
+    :parameters (?x ?y)
+    :precondition (on ?x ?y)
+    :effect (clear ?z)))
