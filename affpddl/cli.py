@@ -150,7 +150,9 @@ def export(domain: str, problem: str | None, fmt: str, out_dir: str | None) -> N
 
     Semantics, properties, relations, attachments and the scene are removed;
     everything else is kept, and the requirements the files really use are
-    declared.  Fast Downward's translator and the `pddl` package read the result.
+    declared.  Fast Downward's translator reads the result; so does the `pddl`
+    package, but for two places where it is stricter than the IPC definitions
+    (docs/language.md, "Exporting plain PDDL").
 
     \b
     Example:

@@ -3,8 +3,9 @@
 `plain_domain` / `plain_problem` strip the semantics extension (properties,
 relations, attachments, RelationTuples, the scene) and state the requirements
 the file really uses; `domain_text` / `problem_text` print a model as PDDL that
-Fast Downward's translator and the `pddl` package read.  Reading the printed
-text back gives the same plain model (tests/test_export.py).
+Fast Downward's translator and the `pddl` package read (but for two limits of
+the latter, see tests/test_export.py).  Reading the printed text back gives the
+same plain model.
 """
 
 from __future__ import annotations
@@ -17,28 +18,37 @@ from affpddl.model import requirements as req
 _ORDER = (
     ":strips", ":typing", ":negative-preconditions", ":disjunctive-preconditions", ":equality",
     ":existential-preconditions", ":universal-preconditions", ":quantified-preconditions",
-    ":conditional-effects", ":adl", ":numeric-fluents", ":action-costs",
+    ":conditional-effects", ":adl", ":action-costs",
 )
 
 
-def _requirements(declared: tuple[str, ...], used: frozenset[str], functions: dict[str, m.Function]) -> tuple[str, ...]:
-    """Declared flags plus every used one they do not cover, without :semantics."""
-    flags = [f for f in declared if f != ":semantics"]
+def _requirements(declared: tuple[str, ...], used: frozenset[str], has_functions: bool) -> tuple[str, ...]:
+    """Declared flags plus every used one they do not cover.
+
+    Dropped: :semantics, and the flags of features affpddl does not read
+    (:fluents, :numeric-fluents, :durative-actions, ...), which a model cannot
+    use; Fast Downward's translator rejects all of them.  Functions here are
+    only ever action costs, and IPC-2008 :action-costs covers static cost
+    functions with arguments (elevators' travel-slow), so that is the flag
+    declared for them.  (The `pddl` package wants :numeric-fluents for such
+    functions, which Fast Downward refuses: no one file satisfies both.)
+    """
+    flags = [f for f in declared if f in req.SUPPORTED and f != ":semantics"]
     covered = req.closure(flags)
+    wanted = set(used)
+    if has_functions:
+        wanted.add(":action-costs")
     for flag in _ORDER:
-        if flag in used and flag not in covered and flag != ":strips":
+        if flag in wanted and flag not in covered and flag != ":strips":
             flags.append(flag)
             covered = req.closure(flags)
-    # Functions other than total-cost are numeric fluents to strict readers (the pddl package).
-    if any(f.lower() != "total-cost" for f in functions) and ":numeric-fluents" not in covered:
-        flags.append(":numeric-fluents")
     return tuple(flags) or (":strips",)
 
 
 def plain_domain(domain: m.Domain) -> m.Domain:
     return dataclasses.replace(
         domain,
-        requirements=_requirements(domain.requirements, domain.used_requirements, domain.functions),
+        requirements=_requirements(domain.requirements, domain.used_requirements, bool(domain.functions)),
         predicates={k: dataclasses.replace(p, semantics=()) for k, p in domain.predicates.items()},
         actions=tuple(dataclasses.replace(a, semantics=()) for a in domain.actions),
         properties={},
@@ -52,7 +62,7 @@ def plain_problem(problem: m.Problem, domain: m.Domain) -> m.Problem:
     used = problem_features(problem)
     return dataclasses.replace(
         problem,
-        requirements=_requirements(problem.requirements, used, {}) if (problem.requirements or used) else (),
+        requirements=_requirements(problem.requirements, used, False) if (problem.requirements or used) else (),
         scene=None,
     )
 
@@ -98,7 +108,12 @@ def _num(x: float) -> str:
 
 
 def _typed(names_types, indent: str) -> str:
-    """`a b - t` groups, in order, one group per line after the first."""
+    """`a b - t` groups, in order, one group per line after the first.
+
+    Untyped names go last: written before a typed group, `a b - t` would give
+    them that group's type."""
+    names_types = list(names_types)
+    names_types = [nt for nt in names_types if nt[1] != (m.OBJECT,)] + [nt for nt in names_types if nt[1] == (m.OBJECT,)]
     groups: list[tuple[tuple[str, ...], list[str]]] = []
     for name, types in names_types:
         if groups and groups[-1][0] == types:
