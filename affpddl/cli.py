@@ -184,5 +184,23 @@ def export(domain: str, problem: str | None, fmt: str, out_dir: str | None) -> N
         click.echo(f"wrote {target}")
 
 
+@main.command()
+def evaluators() -> None:
+    """List the built-in evaluators an (:attachments ...) section can bind, and the robot models.
+
+    Each evaluator's arguments are the kinds of scene entry it reads: a body,
+    the robot or a region.  A relation evaluator's first kind is the tuple's
+    entity, the others its parameters.
+    """
+    from affpddl.semattach.registry import EVALUATORS, ROBOT_MODELS
+
+    width = max(len(name) for name in EVALUATORS)
+    for spec in EVALUATORS.values():
+        click.echo(f"{spec.name:<{width}}  {spec.kind:<9}  ({', '.join(spec.slots)})  {spec.summary}")
+    click.echo("")
+    for name, summary in ROBOT_MODELS.items():
+        click.echo(f"robot model {name}: {summary}")
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

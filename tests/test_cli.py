@@ -120,3 +120,13 @@ def test_console_script_and_module_entry_point():
 def test_version(flag):
     result = run(flag)
     assert result.exit_code == 0 and "affpddl" in result.output
+
+
+def test_evaluators_lists_the_registry():
+    from affpddl.semattach.registry import EVALUATORS
+
+    result = run("evaluators")
+    assert result.exit_code == 0
+    listed = [line.split()[0] for line in result.stdout.splitlines() if line and not line.startswith("robot model")]
+    assert listed == list(EVALUATORS)
+    assert "robot model fetch:" in result.stdout

@@ -183,7 +183,7 @@ SEMANTIC = """(define (domain s)
   (:requirements :strips :typing :semantics)
   (:types robot thing place)
   (:properties (pose :dynamic) (eeconfig :dynamic) (configuration :static)
-               (shape :subtype-of configuration) (hook :subtype-of shape) (grip :dynamic :subtype-of shape))
+               (shape :subtype-of configuration) (hook :subtype-of shape) (grip :dynamic :subtype-of eeconfig))
   (:relations f_sl)
   (:predicates
     (at ?o - thing ?p - place) :semantics ((?o pose equality ?p))
@@ -203,7 +203,7 @@ def test_properties_inherit_static_or_dynamic():
     props = domain.properties
     assert props["shape"] == m.Property("shape", False, "configuration")
     assert props["hook"] == m.Property("hook", False, "shape")
-    assert props["grip"] == m.Property("grip", True, "shape")
+    assert props["grip"] == m.Property("grip", True, "eeconfig")
     assert props["pose"].dynamic
 
 
@@ -218,6 +218,22 @@ def test_relation_tuples_of_predicates_and_actions():
     assert augment.effects == ()
     assert domain.relations == ("f_sl",)
     assert domain.attachments["line"] == m.Attachment("line", "straight-line-exists")
+
+
+def test_a_subtype_has_the_kind_of_its_supertype():
+    _, _, d = compile_text(SEMANTIC.replace("(grip :dynamic :subtype-of eeconfig)", "(grip :dynamic :subtype-of shape)"))
+    assert headlines(d) == [
+        "d.pddl:5:81: error: property 'grip' is :dynamic, but its supertype 'shape' is :static; "
+        "a subtype has the kind of its supertype"
+    ]
+
+
+def test_relation_parameters_match_the_bound_evaluator():
+    _, _, d = compile_text(SEMANTIC.replace("((?o pose f_sl ?p))", "((?o pose f_sl ?p ?o))"))
+    assert headlines(d) == [
+        "d.pddl:9:46: error: relation 'f_sl' is evaluated by 'straight-line-poses', which takes 1 parameter (region), "
+        "but 2 are given"
+    ]
 
 
 def test_an_action_may_not_change_a_static_property():

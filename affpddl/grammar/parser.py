@@ -216,6 +216,11 @@ def _describe_syntax_error(source: Source, exc: UnexpectedInput) -> Diagnostic:
     if text.lower() in UNSUPPORTED:
         return error(UNSUPPORTED[text.lower()])
     head = forms[-1][2]
+    if (
+        head is not None and str(head).lower() == "at" and tok.type == "NUMBER"
+        and len(forms) >= 2 and forms[-2][1].lower().startswith("(:init")
+    ):
+        return Diagnostic(Severity.ERROR, _token_span(source, head), "timed initial literals (PDDL 2.2) are not supported")
     if head is not None and head.type == "NAME" and str(head).lower() in UNSUPPORTED and tok.type in ("LPAR", "NUMBER"):
         # (decrease (total-cost) 1) reads as an atom until its first argument.
         return Diagnostic(Severity.ERROR, _token_span(source, head), UNSUPPORTED[str(head).lower()])

@@ -233,6 +233,7 @@ class DomainCompiler(_Compiler):
             self.predicate_semantics(decl)
         attachments = self.compile_attachments(a.attachments)
         actions = self.compile_actions(a.actions)
+        self.check_relation_arities(attachments, actions)
         self.warn_undeclared(req.closure(requirements) | {":strips"})
         return m.Domain(
             name=a.name.text,
@@ -321,6 +322,15 @@ class DomainCompiler(_Compiler):
                 self.d.error(decl.name.span, f"property '{decl.name.text}' needs :static or :dynamic (or a :subtype-of one that has it)")
                 dynamic = False
             parent = by_key[decl.parent.key].name.text if decl.parent and decl.parent.key in by_key else None
+            if decl.kinds and parent is not None and key not in in_cycle:
+                parent_dynamic = self._dynamic(decl.parent.key, by_key, {key})
+                if parent_dynamic is not None and parent_dynamic != dynamic:
+                    # A change of the subtype is a change of the supertype, and the other way round.
+                    self.d.error(
+                        decl.kinds[0].span,
+                        f"property '{decl.name.text}' is {decl.kinds[0].text}, but its supertype '{parent}' is "
+                        f"{':dynamic' if parent_dynamic else ':static'}; a subtype has the kind of its supertype",
+                    )
             self.properties[key] = m.Property(decl.name.text, dynamic, parent, decl.span)
 
     def _dynamic(self, key: str, by_key: dict[str, ast.PropertyDecl], seen: set[str]) -> bool | None:
@@ -378,6 +388,8 @@ class DomainCompiler(_Compiler):
         out = []
         for node in nodes:
             self.use(":semantics", node.span)
+            if not node.entity.is_variable and node.entity.key in (m.TRUE, m.FALSE) and node.entity.key not in self.objects:
+                self.d.error(node.entity.span, f"the entity of a RelationTuple is a variable or a constant, not '{node.entity.text}'")
             entity = self.tuple_term(node.entity, scope, where)
             prop = self.properties.get(node.disposition.key)
             if prop is None:
@@ -468,6 +480,27 @@ class DomainCompiler(_Compiler):
                     continue
             out[key] = m.Attachment(name, evaluator, decl.span)
         return out
+
+    def check_relation_arities(self, attachments: dict[str, m.Attachment], actions: tuple[m.Action, ...]) -> None:
+        """A tuple whose relation is bound to a built-in evaluator gives it its parameters."""
+        bound = {}
+        for att in attachments.values():
+            spec = EVALUATORS.get(att.evaluator)
+            if spec is not None and spec.kind == RELATION:
+                bound[att.name.lower()] = spec
+        if not bound:
+            return
+        tuples = [t for p in self.predicates.values() for t in p.semantics]
+        tuples += [t for action in actions for t in action.semantics]
+        for t in tuples:
+            spec = bound.get(t.relation.lower())
+            if spec is not None and len(t.params) != len(spec.slots) - 1:
+                self.d.error(
+                    t.span,
+                    f"relation '{t.relation}' is evaluated by '{spec.name}', which takes "
+                    f"{_count(len(spec.slots) - 1, 'parameter')} ({', '.join(spec.slots[1:])}), but {len(t.params)} "
+                    f"{'is' if len(t.params) == 1 else 'are'} given",
+                )
 
     # ------------------------------------------------------------ actions --
     def compile_actions(self, decls: tuple[ast.ActionDecl, ...]) -> tuple[m.Action, ...]:
@@ -622,7 +655,10 @@ class ProblemCompiler(_Compiler):
         return m.MetricOp(node.op, tuple(self._metric_expr(a) for a in node.args))
 
     def check_geometry(self, scene, all_objects: dict[str, tuple[str, ...]], named: set[str]) -> None:
-        """Objects that can be an argument of a geometric attachment need geometry in :scene."""
+        """Objects that can be an argument of a geometric attachment need geometry in :scene.
+
+        An object that can fill slots of several kinds (an untyped parameter can
+        take any object) needs one scene entry of one of those kinds."""
         needs: dict[str, dict[str, tuple[str, str]]] = {}  # object -> slot kind -> (predicate, evaluator)
         for attachment in self.domain.attachments.values():
             spec = EVALUATORS.get(attachment.evaluator)
@@ -638,16 +674,31 @@ class ProblemCompiler(_Compiler):
             names = ", ".join(sorted(needs))
             self.d.error(self.ast.name.span, f"problem '{self.ast.name.text}' has no :scene, but the domain's attachments need geometry for {names}")
             return
-        have = {"body": set(scene.bodies), "region": set(scene.regions), "robot": {scene.robot.name} if scene.robot else set()}
+        have: dict[str, str] = {name: "body" for name in scene.bodies}
+        have.update((name, "region") for name in scene.regions)
+        if scene.robot is not None:
+            have[scene.robot.name] = "robot"
         for obj, slots in needs.items():
-            for slot, (pred, evaluator) in slots.items():
-                if obj not in have[slot] and obj not in named:
-                    entry = "robot" if slot == "robot" else slot
-                    self.d.error(
-                        self._object_span(obj),
-                        f"object '{obj}' needs a {slot} in :scene: it can be an argument of '{pred}', "
-                        f"which is evaluated by '{evaluator}'; add ({entry} {obj} ...)",
-                    )
+            if obj in named and obj not in have:
+                continue  # its scene entry has an error of its own
+            kind = have.get(obj)
+            if kind in slots:
+                continue
+            pred, evaluator = next(iter(slots.values()))
+            wanted = " or ".join(f"a {k}" for k in slots)
+            if kind is None:
+                add = " or ".join(f"({k} {obj} ...)" for k in slots)
+                self.d.error(
+                    self._object_span(obj),
+                    f"object '{obj}' needs {wanted} in :scene: it can be an argument of '{pred}', "
+                    f"which is evaluated by '{evaluator}'; add {add}",
+                )
+            else:
+                self.d.error(
+                    self._object_span(obj),
+                    f"object '{obj}' is a {kind} in :scene, but it can be an argument of '{pred}' "
+                    f"({evaluator}) only as {wanted}",
+                )
 
     def _object_span(self, name: str) -> Span:
         for entry in self.ast.objects:

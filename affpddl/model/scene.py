@@ -8,7 +8,9 @@
       (region p1 :shape (box 0.2 0.2 0.1) :pose (1.7 0 0.8)))
 
 Lengths are metres, angles radians.  A pose is (x y z), (x y z roll pitch yaw)
-or (x y z qw qx qy qz).  Every entry and value is checked here, with the
+or (x y z qw qx qy qz).  A shape's pose places its centre: the centre of a box,
+sphere, cylinder or capsule (whose axis is the local z axis), the origin of a
+mesh file, the origin of a compound's frame (its parts are placed in it).  Every entry and value is checked here, with the
 position of the offending datum; nothing geometric is computed yet.
 """
 
@@ -241,6 +243,9 @@ class SceneReader:
             if model not in ROBOT_MODELS:
                 known = ", ".join(ROBOT_MODELS)
                 self.fail(_span(value), f"unknown robot model '{model}'{did_you_mean(model, ROBOT_MODELS) or '; built in: ' + known}")
+            for only_urdf in (":arm", ":end-effector"):
+                if only_urdf in attrs:
+                    self.fail(attrs[only_urdf][0].span, f"{only_urdf} belongs with :urdf; the built-in model {model} knows its own")
         elif ":urdf" in attrs:
             urdf = self.file(attrs[":urdf"][1], "URDF file")
             for needed in (":arm", ":end-effector"):
@@ -278,6 +283,8 @@ class SceneReader:
                 if prop is None:
                     hint = did_you_mean(prop_name, (p.name for p in self.domain.properties.values()))
                     self.fail(_span(pair[0]), f"undeclared property '{prop_name}'{hint}")
+                if prop.dynamic:
+                    self.fail(_span(pair[0]), f"'{prop.name}' is a :dynamic property; a body is given static properties only")
                 value = pair[1]
                 if isinstance(value, ast.Number):
                     props.append((prop.name, self.number(value)))

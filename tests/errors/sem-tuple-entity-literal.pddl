@@ -1,0 +1,5 @@
+(define (domain d)
+  (:requirements :semantics)
+  (:properties (pose :dynamic))
+  (:predicates (p ?x) :semantics ((true pose equality ?x)))
+  (:action a :parameters (?x) :effect (p ?x)))
