@@ -22,6 +22,10 @@ KNOWN_UNSUPPORTED = frozenset(
         ":fluents", ":numeric-fluents", ":object-fluents", ":durative-actions", ":duration-inequalities",
         ":continuous-effects", ":derived-predicates", ":timed-initial-literals", ":preferences",
         ":constraints", ":time",
+        # PDDL 1.2 (IPC 1998), still declared by some old domains
+        ":action-expansions", ":foreach-expansions", ":dag-expansions", ":domain-axioms",
+        ":subgoal-through-axioms", ":safety-constraints", ":expression-evaluation", ":open-world",
+        ":true-negation", ":ucpop",
     }
 )
 KNOWN = SUPPORTED | KNOWN_UNSUPPORTED
@@ -34,6 +38,7 @@ IMPLIES = {
     ":quantified-preconditions": (":existential-preconditions", ":universal-preconditions"),
     ":fluents": (":numeric-fluents", ":object-fluents"),
     ":numeric-fluents": (":action-costs",),
+    ":ucpop": (":adl",),
 }
 
 
