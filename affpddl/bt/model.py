@@ -1,0 +1,378 @@
+"""The behaviour-tree model: what the planner builds and `xml.py` writes.
+
+Frozen dataclasses, one per node type that BehaviorTree.CPP 4 offers and the
+planner needs.  Every flag is explicit (`Sequence(children, reactive=True)`),
+after py_trees' `Sequence(name, memory)`: a reader of a tree never has to know
+a default to know how it ticks.
+
+Leaves
+    `Condition(id, ports, link)` and `Action(id, ports, link)`.  `id` is the
+    BT.CPP node ID (the element name in the XML), `ports` the arguments as
+    (port name, value) pairs in the order of the PDDL parameters.  `link` is a
+    symbolic link id (thesis §6): a postcondition of a lower-level PPA, or an
+    action brought down below another, stands for its counterpart in the upper
+    level; two leaves with the same `link` are the same condition or action.
+    A negated condition is `Inverter(Condition(...))`.
+
+Composites
+    `Sequence(children, reactive)`, `Fallback(children, reactive)` and the
+    decorators `RetryUntilSuccessful(child, num_attempts)` and
+    `Inverter(child)`.  `reactive=True` is BT.CPP's ReactiveSequence /
+    ReactiveFallback, `reactive=False` its Sequence / Fallback (which remember
+    the running child).  Each may carry a `name`, written as the XML `name`
+    attribute.
+
+Why `ppa()` builds the shape it builds (BT.CPP 4.8.2 semantics, measured
+through behaviortreepy; see notes/btcpp.md and tests/test_bt_btcpp.py):
+
+* The postconditions sit under a **ReactiveFallback**: it ticks them first at
+  every tick, so a PPA whose postcondition already holds costs nothing, and
+  one whose postcondition becomes true while its action runs halts that action
+  (ReactiveFallback halts its running child when an earlier child succeeds).
+  That is PA-BT's and BT.CPP's own backchaining shape.
+* Several postconditions (the thesis's "PostConditionTree", Algorithm 2
+  lines 27-30, the dependent siblings of the failed condition) are a plain
+  **Sequence** named ``PostConditionTree``: its children are conditions, which
+  never return RUNNING, so memory never comes into play and a Sequence is the
+  simplest node that says "all of these".
+* The preconditions and the action are a **ReactiveSequence**: the
+  preconditions are re-checked at every tick while the action runs, and a
+  precondition that becomes false halts the action.  ReactiveSequence halts
+  every other child when one returns RUNNING, and re-ticks every child before
+  the running one from scratch.  So the action must be its **last** child:
+  a second asynchronous child after it would, at the next tick, restart the
+  first action (which the halting reset to IDLE) and halt the second one, for
+  ever (measured: the pair alternates start/halt and the tree never ends).
+* Hence the one variant of the shape: when actions are brought down after the
+  action (Algorithm 2 line 38, "chained" after it), the chain is
+  ``Sequence(ReactiveSequence(pre..., action), brought_down...)``, a Sequence
+  **with memory**.  The action's preconditions are watched while the action
+  runs, not afterwards: an action may well falsify its own preconditions
+  (Augment grasps a tool: the hand is no longer empty), and the brought-down
+  action has its own preconditions in the upper level.  The memory keeps the
+  finished action from being restarted while the brought-down one runs.
+* Alternatives (another grasp, another tool: the thesis's "retry all the
+  actions of a sequence until the final action returns a success") are
+  `RetryUntilSuccessful` around that chain (``attempts`` > 1): a failure of
+  the brought-down action restarts the chain from the action, whose
+  preconditions are checked again.
+* The PPA's postconditions are still watched while the chain runs: when they
+  hold after the action, the ReactiveFallback halts the chain and the upper
+  level goes on to the brought-down action's linked counterpart.  With the
+  link, the two are one action; the order of the actions that complete is the
+  same.
+
+Names (`port_names`, `leaf_ids`) turn PDDL names into names that BT.CPP 4 and
+Groot2 accept; the rules are in their docstrings.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Iterator
+from collections.abc import Sequence as Seq
+from dataclasses import dataclass
+
+# --------------------------------------------------------------------------- names
+
+#: Every node ID that BehaviorTree.CPP 4.8.2 registers by itself (measured: each
+#: of these, and no other name tried, is refused by `register_simple_action` in
+#: behaviortreepy 0.1.4 with "ID [...] already registered").
+BUILTIN_NODE_IDS = frozenset(
+    {
+        "AlwaysFailure", "AlwaysSuccess", "AsyncFallback", "AsyncSequence", "Delay", "Fallback",
+        "ForceFailure", "ForceSuccess", "IfThenElse", "Inverter", "KeepRunningUntilFailure",
+        "LoopBool", "LoopDouble", "LoopInt", "LoopString", "Parallel", "ParallelAll", "Precondition",
+        "ReactiveFallback", "ReactiveSequence", "Repeat", "RetryUntilSuccessful", "RunOnce", "Script",
+        "ScriptCondition", "Sequence", "SequenceWithMemory", "SetBlackboard", "SkipUnlessUpdated",
+        "Sleep", "SubTree", "Switch2", "Switch3", "Switch4", "Switch5", "Switch6", "Timeout",
+        "UnsetBlackboard", "WaitValueUpdate", "WasEntryUpdated", "WhileDoElse",
+    }
+)  # fmt: skip
+
+#: Element names that BT.CPP's XML reader treats as structure, not as a node ID
+#: (measured: `<Action name="x"/>` is refused with "The tag <Action> must have
+#: the attribute [ID]", `<BehaviorTree/>` as a leaf with "must have exactly 1
+#: child"); `root`, `TreeNodesModel`, `include` and the port tags load as leaves
+#: but would confuse every other reader of the file.
+XML_TAGS = frozenset(
+    {
+        "root", "BehaviorTree", "TreeNodesModel", "include", "Action", "Condition", "Control",
+        "Decorator", "SubTree", "input_port", "output_port", "inout_port",
+    }
+)  # fmt: skip
+
+#: A leaf ID may not be any of these.
+RESERVED_IDS = BUILTIN_NODE_IDS | XML_TAGS
+
+#: Attribute names that BT.CPP reserves on every node (`IsReservedAttribute`).
+RESERVED_PORT_NAMES = frozenset(
+    {"name", "ID", "_autoremap", "_failureIf", "_successIf", "_skipIf", "_while",
+     "_onSuccess", "_onFailure", "_onHalted", "_post", "_description"}
+)  # fmt: skip
+
+_PORT_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+_ID_RE = re.compile(r"[A-Za-z][A-Za-z0-9_-]*\Z")
+
+
+def is_port_name(name: str) -> bool:
+    """True when BT.CPP 4 and Groot2 accept `name` as a port: an ASCII letter
+    first, then letters, digits and '_' (no '.', which Groot2 refuses), and not
+    'name' or 'ID'."""
+    return bool(_PORT_RE.match(name)) and name not in RESERVED_PORT_NAMES
+
+
+def is_leaf_id(name: str) -> bool:
+    """True when `name` can be a custom leaf's ID: an ASCII letter first, then
+    letters, digits, '_' and '-' (BT.CPP accepts '-': `<pick-up/>` loads), and
+    none of `RESERVED_IDS`."""
+    return bool(_ID_RE.match(name)) and name not in RESERVED_IDS
+
+
+def _unique(base: str, taken: set[str]) -> str:
+    """`base`, or the first of base_2, base_3, ... not in `taken`."""
+    name, k = base, 2
+    while name in taken:
+        name, k = f"{base}_{k}", k + 1
+    return name
+
+
+def port_names(params: Seq[str]) -> list[str]:
+    """The port names for PDDL parameters, in their order.
+
+    The rule: drop the leading '?'; every character outside [A-Za-z0-9_]
+    becomes '_'; a name that then does not start with an ASCII letter (a digit,
+    '_', or empty) or is reserved by BT.CPP ('name', 'ID', ...) gets the prefix
+    'p_'; a name already given to an earlier parameter gets _2, _3, ... (the
+    first free one).  So `?obj` -> `obj`, `?name` -> `p_name`, `?_x` -> `p__x`,
+    `?a.b` -> `a_b`, and `?a-b ?a_b` -> `a_b a_b_2`.
+    """
+    out: list[str] = []
+    taken: set[str] = set()
+    for param in params:
+        name = re.sub(r"[^A-Za-z0-9_]", "_", param.removeprefix("?"))
+        if not is_port_name(name):
+            name = "p_" + name
+        name = _unique(name, taken)
+        taken.add(name)
+        out.append(name)
+    return out
+
+
+def _id_base(name: str) -> str:
+    base = re.sub(r"[^A-Za-z0-9_-]", "_", name)
+    return base if re.match(r"[A-Za-z]", base) else "n_" + base
+
+
+def leaf_ids(predicates: Iterable[str], actions: Iterable[str]) -> tuple[dict[str, str], dict[str, str]]:
+    """The node IDs for a domain's predicates (Condition leaves) and actions
+    (Action leaves): two maps, PDDL name -> ID.
+
+    The rule, deterministic whatever the order of the inputs: names are taken
+    in sorted order, predicates first, then actions.  Every character outside
+    [A-Za-z0-9_-] becomes '_' and a name not starting with an ASCII letter gets
+    the prefix 'n_'.  A name that is then one of BT.CPP's own node IDs or XML
+    tags (`RESERVED_IDS`: Sequence, Delay, Action, ...), or that an earlier
+    leaf already has -- an action named like a predicate -- gets the suffix
+    '_condition' or '_action' after its kind; if that too is taken, _2, _3, ...
+    So the predicate `Sequence` is `Sequence_condition`, and an action `at`
+    beside a predicate `at` is `at_action` while the predicate keeps `at`.
+    """
+    taken: set[str] = set(RESERVED_IDS)
+    result: tuple[dict[str, str], dict[str, str]] = ({}, {})
+    for names, kind, out in ((predicates, "condition", result[0]), (actions, "action", result[1])):
+        for name in sorted(set(names)):
+            leaf = _id_base(name)
+            if leaf in taken:
+                leaf = _unique(f"{leaf}_{kind}", taken)
+            taken.add(leaf)
+            out[name] = leaf
+    return result
+
+
+# --------------------------------------------------------------------------- nodes
+
+
+def _check_leaf(node: Condition | Action) -> None:
+    if not is_leaf_id(node.id):
+        raise ValueError(f"{type(node).__name__} ID {node.id!r} is not a valid custom node ID (see leaf_ids)")
+    object.__setattr__(node, "ports", tuple((str(k), str(v)) for k, v in node.ports))
+    names = [k for k, _ in node.ports]
+    for k in names:
+        if not is_port_name(k):
+            raise ValueError(f"{node.id}: {k!r} is not a valid BT.CPP port name (see port_names)")
+    if len(set(names)) != len(names):
+        raise ValueError(f"{node.id}: duplicate port names {names}")
+    if node.link is not None and not node.link:
+        raise ValueError(f"{node.id}: an empty link id")
+
+
+@dataclass(frozen=True, slots=True)
+class Condition:
+    id: str
+    ports: tuple[tuple[str, str], ...] = ()
+    link: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_leaf(self)
+
+
+@dataclass(frozen=True, slots=True)
+class Action:
+    id: str
+    ports: tuple[tuple[str, str], ...] = ()
+    link: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_leaf(self)
+
+
+def _check_children(node: Sequence | Fallback) -> None:
+    object.__setattr__(node, "children", tuple(node.children))
+    if not node.children:
+        # BT.CPP: "The node 'Sequence' must have 1 or more children".
+        raise ValueError(f"{type(node).__name__} needs at least one child")
+
+
+@dataclass(frozen=True, slots=True)
+class Sequence:
+    children: tuple[Node, ...]
+    reactive: bool
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_children(self)
+
+
+@dataclass(frozen=True, slots=True)
+class Fallback:
+    children: tuple[Node, ...]
+    reactive: bool
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_children(self)
+
+
+@dataclass(frozen=True, slots=True)
+class RetryUntilSuccessful:
+    child: Node
+    num_attempts: int  # -1: retry for ever (BT.CPP's convention)
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.num_attempts, int) or not (self.num_attempts >= 1 or self.num_attempts == -1):
+            raise ValueError(f"num_attempts must be >= 1 or -1, not {self.num_attempts!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Inverter:
+    child: Node
+    name: str | None = None
+
+
+Leaf = Condition | Action
+Node = Condition | Action | Sequence | Fallback | RetryUntilSuccessful | Inverter
+LEAVES = (Condition, Action)
+
+
+@dataclass(frozen=True, slots=True)
+class Tree:
+    root: Node
+    id: str = "MainTree"
+
+    def __post_init__(self) -> None:
+        # Newer BT.CPP refuses "root"/"Root" as a tree ID; keep to the ID rule.
+        if not _ID_RE.match(self.id) or self.id.lower() == "root":
+            raise ValueError(f"tree ID {self.id!r} is not a valid BehaviorTree ID")
+
+
+def children(node: Node) -> tuple[Node, ...]:
+    if isinstance(node, (Sequence, Fallback)):
+        return node.children
+    if isinstance(node, (RetryUntilSuccessful, Inverter)):
+        return (node.child,)
+    return ()
+
+
+def type_name(node: Node) -> str:
+    """The BT.CPP node type: ReactiveSequence, Fallback, pull, ..."""
+    if isinstance(node, LEAVES):
+        return node.id
+    if isinstance(node, (Sequence, Fallback)):
+        return ("Reactive" if node.reactive else "") + type(node).__name__
+    return type(node).__name__
+
+
+def label(node: Node) -> str:
+    """How a node is shown in paths and pictures: a leaf as `id(v1,v2)` with
+    `*link` when it has one, a composite by its name or else its type."""
+    if isinstance(node, LEAVES):
+        text = f"{node.id}({','.join(v for _, v in node.ports)})"
+        return text + (f"*{node.link}" if node.link is not None else "")
+    return node.name if node.name is not None else type_name(node)
+
+
+def walk(tree: Tree | Node) -> Iterator[tuple[str, Node]]:
+    """Every node with its path, depth first, parents before children.
+
+    A path is the labels from the root down joined by '/'; a label that occurs
+    more than once among siblings gets the child's index, `[i]`, so every node
+    of a tree has a path of its own (the same leaf may appear in several places).
+    """
+    root = tree.root if isinstance(tree, Tree) else tree
+    stack = [(label(root), root)]
+    while stack:
+        path, node = stack.pop()
+        yield path, node
+        stack.extend(reversed(child_paths(path, node)))
+
+
+def child_paths(path: str, node: Node) -> list[tuple[str, Node]]:
+    """The children of the node at `path`, each with its own path (see `walk`)."""
+    kids = children(node)
+    labels = [label(k) for k in kids]
+    return [
+        (f"{path}/{lab}" + (f"[{i}]" if labels.count(lab) > 1 else ""), kid)
+        for i, (lab, kid) in enumerate(zip(labels, kids))
+    ]
+
+
+# --------------------------------------------------------------------------- PPA
+
+
+def ppa(
+    postconditions: Seq[Node],
+    preconditions: Seq[Node],
+    action: Node,
+    *,
+    brought_down: Seq[Node] = (),
+    attempts: int = 1,
+    name: str | None = None,
+) -> Fallback:
+    """A Postcondition-Precondition-Action tree (PA-BT, thesis §6, Algorithm 2):
+
+        ReactiveFallback(post, ReactiveSequence(pre..., action))
+
+    where `post` is the one postcondition or, for several, a
+    Sequence named PostConditionTree; without preconditions the action stands
+    alone in the ReactiveSequence's place.  With actions brought down after the
+    action, the last child is instead
+
+        Sequence(ReactiveSequence(pre..., action), brought_down...)
+
+    and with `attempts` > 1 (alternatives) that chain, or the
+    ReactiveSequence when nothing is brought down, is wrapped in
+    RetryUntilSuccessful(num_attempts=attempts).  The module docstring gives
+    the reasons.  `name` names the ReactiveFallback.
+    """
+    post = list(postconditions)
+    if not post:
+        raise ValueError("a PPA needs at least one postcondition")
+    post_node = post[0] if len(post) == 1 else Sequence(post, reactive=False, name="PostConditionTree")
+    chain: Node = Sequence([*preconditions, action], reactive=True) if preconditions else action
+    if brought_down:
+        chain = Sequence([chain, *brought_down], reactive=False)
+    if attempts != 1:
+        chain = RetryUntilSuccessful(chain, attempts)
+    return Fallback([post_node, chain], reactive=True, name=name)
