@@ -184,6 +184,58 @@ def export(domain: str, problem: str | None, fmt: str, out_dir: str | None) -> N
         click.echo(f"wrote {target}")
 
 
+def _write(text: str, output: str | None) -> None:
+    if output is None or output == "-":
+        click.echo(text, nl=False)
+        return
+    try:
+        Path(output).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise DiagnosticError([Diagnostic.at_file(output, f"cannot write: {exc.strerror}")]) from None
+
+
+@main.command()
+@click.argument("domain", type=click.Path(dir_okay=False))
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write here instead of standard output.")
+@click.option(
+    "--format", "fmt", type=click.Choice(["bt", "plan", "json"]), default="bt", show_default=True,
+    help="bt: BehaviorTree.CPP v4 XML; plan: an IPC plan (the order the tree's actions tick); json: plan and statistics.",
+)
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
+@_command
+def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None) -> None:
+    """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
+
+    Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
+    --timeout or --max-expansions ended the search first.
+
+    \b
+    Examples:
+      affpddl plan domain.pddl problem.pddl -o tree.xml
+      affpddl plan domain.pddl problem.pddl --format plan --timeout 30
+    """
+    from affpddl.planner.ground import GroundingError
+    from affpddl.planner.output import render_plan
+    from affpddl.planner.plan import SearchLimit, plan_task
+
+    task = _load(domain, problem)
+    try:
+        result = plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions)
+    except SearchLimit as exc:
+        click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
+        raise _Exit(exitcodes.LIMIT) from None
+    except GroundingError as exc:
+        raise DiagnosticError([Diagnostic.at_file(problem, str(exc))]) from None
+    if not result.found:
+        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN)
+    _write(render_plan(task.domain, task.problem, result, fmt), output)
+    if output not in (None, "-"):
+        click.echo(f"wrote {output}", err=True)
+
+
 @main.command()
 def evaluators() -> None:
     """List the built-in evaluators an (:attachments ...) section can bind, and the robot models.
