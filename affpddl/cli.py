@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 
 from affpddl import __version__, exitcodes
-from affpddl.diagnostics import Diagnostic, DiagnosticError
+from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity
 from affpddl.export import domain_text, plain_domain, plain_problem, problem_text
 from affpddl.frontend import Task, load
 
@@ -204,8 +204,10 @@ def _write(text: str, output: str | None) -> None:
 )
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
+@click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
-def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None) -> None:
+def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None,
+         allow_code: bool) -> None:
     """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
 
     Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
@@ -221,6 +223,12 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
     from affpddl.planner.plan import SearchLimit, plan_task
 
     task = _load(domain, problem)
+    if task.domain.attachments:
+        result = _semantic(task, domain, allow_code, timeout, max_expansions)
+        _write(_render_semantic(task, result, fmt), output)
+        if output not in (None, "-"):
+            click.echo(f"wrote {output}", err=True)
+        return
     try:
         result = plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions)
     except SearchLimit as exc:
@@ -234,6 +242,77 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
     _write(render_plan(task.domain, task.problem, result, fmt), output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
+
+
+def _semantic(task: Task, domain_file: str, allow_code: bool, timeout, max_expansions):
+    """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion)."""
+    from affpddl.planner.expansion import Expander
+    from affpddl.planner.plan import SearchLimit
+    from affpddl.semattach.interface import python_backend
+
+    builtin = [a for a in task.domain.attachments.values() if not a.is_python]
+    if builtin:
+        a = builtin[0]
+        raise DiagnosticError([Diagnostic(
+            Severity.ERROR, a.span,
+            f"'{a.name}' is evaluated by the built-in geometric evaluator '{a.evaluator}', which this version of "
+            f"affpddl does not provide yet; bind it to a 'python:module:function' evaluator to plan symbolically",
+        )])
+    backend = python_backend(task.domain, domain_file, allow_code)
+    try:
+        result = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions).solve()
+    except SearchLimit as exc:
+        click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
+        raise _Exit(exitcodes.LIMIT) from None
+    if not result.found:
+        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN)
+    return result
+
+
+def _render_semantic(task: Task, result, fmt: str) -> str:
+    import json
+
+    from affpddl.bt.xml import to_xml
+    from affpddl.planner.explain import trace_data
+
+    if fmt == "bt":
+        return to_xml(result.tree)
+    lines = [f"({' '.join((name, *args))})" for name, args in result.plan]
+    if fmt == "plan":
+        return "\n".join(lines + [f"; cost = {len(lines)} (unit cost)"]) + "\n"
+    data = {"domain": task.domain.name, "problem": task.problem.name,
+            "plan": [{"action": name, "args": list(args)} for name, args in result.plan],
+            "length": len(result.plan), "trace": trace_data(result.trace)}
+    return json.dumps(data, indent=2) + "\n"
+
+
+@main.command()
+@click.argument("domain", type=click.Path(dir_okay=False))
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after this many expansions (exit 3).")
+@click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@_command
+def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_code: bool) -> None:
+    """Plan, and print the reasoning step by step as the thesis lists it: which
+    condition failed, its RelationTuples, which dispositions can change, which
+    actions are relevant and why others were rejected, which siblings are
+    dependent, what was brought down.  For domains with attachments."""
+    import json
+
+    from affpddl.planner.explain import explain_text, trace_data
+
+    task = _load(domain, problem)
+    if not task.domain.attachments:
+        raise click.UsageError("explain shows the semantic planner's reasoning: the domain has no (:attachments ...)")
+    result = _semantic(task, domain, allow_code, timeout, max_expansions)
+    if fmt == "json":
+        data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace)}
+        click.echo(json.dumps(data, indent=2))
+    else:
+        click.echo(explain_text(result), nl=False)
 
 
 @main.command()

@@ -86,4 +86,4 @@
   (:action augment
     :parameters (?r - robot ?t - physobj)
     :precondition (and (robotHandEmpty ?r) (canReachObj ?t ?r))
-    :semantics ((?r eeconfig affinh ?t) (?t boundedness equality true))))
+    :semantics ((?r eeconfig affinh ?t) (?r boundedness equality true) (?t boundedness equality true))))

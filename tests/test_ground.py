@@ -404,6 +404,7 @@ def test_the_tool_use_domain_keeps_its_semantics():
     augment = action(g, "(augment fetch screwdriver)")  # no :effect, only :semantics: kept
     assert augment.effects == ()
     assert [str(t) for t in augment.semantics] == ["(fetch eeconfig affinh screwdriver)",
+                                                    "(fetch boundedness equality true)",
                                                     "(screwdriver boundedness equality true)"]
     assert g.evaluated and all(g.atoms[a].predicate.lower() in attached for a in g.evaluated)
 

@@ -42,11 +42,12 @@ def test_static_shape_of_the_robot_changes_by_affordance_inheritance():
 
 def test_plain_effects_are_tuples_of_their_predicate():
     found = relevant(TOOLUSE.domain, "robotHandEmpty", ("fetch",))
-    # its own truth: drop adds it, pick-up deletes it; its boundedness: pick-up and drop
-    # (augment bounds the tool ?t, a physobj, which fetch cannot be).
-    assert [(d, a) for d, a, *_ in found] == [
-        ("robotHandEmpty", "pick-up"), ("robotHandEmpty", "drop"),
-        ("boundedness", "pick-up"), ("boundedness", "drop"),
+    # its own truth: drop adds it, pick-up deletes it; its boundedness: pick-up, drop, and
+    # augment, which bounds the robot's hand (its tuple bounding the tool ?t, a physobj, cannot be fetch).
+    assert [(d, a, b) for d, a, b, *_ in found] == [
+        ("robotHandEmpty", "pick-up", {"?r": "fetch"}), ("robotHandEmpty", "drop", {"?r": "fetch"}),
+        ("boundedness", "pick-up", {"?r": "fetch"}), ("boundedness", "drop", {"?r": "fetch"}),
+        ("boundedness", "augment", {"?r": "fetch"}),
     ]
 
 

@@ -1,0 +1,75 @@
+"""The one interface between the planner and semantic attachments.
+
+    evaluate(evaluator, args, state) -> bool        is the attached predicate true?
+    sample(evaluator, entity, params, state) -> [value, ...]
+                                                    candidate values of a function relation
+
+`evaluator` is the name the domain binds in `(:attachments ...)`: a built-in
+(affpddl.semattach.registry) or 'python:module:function'.  A Python evaluator
+is a function `fn(args, state) -> bool` (predicate) or
+`fn(entity, params, state) -> list` (relation); it is imported only when the
+user allows it (`--allow-code`), with the domain file's folder on the import
+path.  The geometric evaluators plug into the same calls.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+from typing import Callable, Protocol
+
+from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity
+from affpddl.model import model as m
+from affpddl.planner.state import State
+
+
+class Backend(Protocol):
+    def evaluate(self, evaluator: str, args: tuple[str, ...], state: State) -> bool: ...
+
+    def sample(self, evaluator: str, entity: str, params: tuple, state: State) -> list[str]: ...
+
+
+class Unavailable(Exception):
+    """An evaluator the domain names cannot be used (not allowed, not importable, not built)."""
+
+
+class FunctionBackend:
+    """Evaluators given as Python callables, by evaluator name."""
+
+    def __init__(self, predicates: dict[str, Callable], relations: dict[str, Callable] | None = None) -> None:
+        self.predicates = predicates
+        self.relations = relations or {}
+
+    def evaluate(self, evaluator: str, args: tuple[str, ...], state: State) -> bool:
+        return bool(self.predicates[evaluator](args, state))
+
+    def sample(self, evaluator: str, entity: str, params: tuple, state: State) -> list[str]:
+        return list(self.relations[evaluator](entity, params, state))
+
+
+def python_backend(domain: m.Domain, domain_file: str | Path, allow_code: bool) -> FunctionBackend:
+    """Import every 'python:module:function' evaluator of the domain (only with `allow_code`)."""
+    refs = [a for a in domain.attachments.values() if a.is_python]
+    if refs and not allow_code:
+        a = refs[0]
+        raise DiagnosticError([Diagnostic(
+            Severity.ERROR, a.span,
+            f"'{a.name}' is evaluated by Python code ({a.evaluator}); run with --allow-code to let affpddl import it",
+        )])
+    folder = str(Path(domain_file).resolve().parent)
+    predicates: dict[str, Callable] = {}
+    relations: dict[str, Callable] = {}
+    for a in refs:
+        module_name, _, function = a.evaluator[len("python:"):].partition(":")
+        if folder not in sys.path:
+            sys.path.insert(0, folder)
+        try:
+            fn = getattr(importlib.import_module(module_name), function)
+        except (ImportError, AttributeError) as exc:
+            raise DiagnosticError([Diagnostic(
+                Severity.ERROR, a.span, f"cannot import {a.evaluator}: {exc}",
+            )]) from None
+        target = predicates if a.name.lower() in domain.predicates else relations
+        target[a.evaluator] = fn
+    return FunctionBackend(predicates, relations)
