@@ -225,3 +225,56 @@ def test_cli_plans_with_python_attachments_only_when_allowed(tmp_path):
 
 def _b_names() -> list[str]:
     return sorted(world().backend().predicates)
+
+
+SHAPES = """(define (domain shapes)
+  (:requirements :strips :typing :semantics)
+  (:types thing)
+  (:properties (configuration :dynamic) (shape :subtype-of configuration) (hook :subtype-of shape))
+  (:predicates (hooked ?x - thing) :semantics ((?x hook existence))
+               (soft ?x - thing) (warm ?x - thing))
+  (:attachments (hooked "python:unused:hooked"))
+  (:action reconfigure :parameters (?x - thing) :semantics ((?x configuration unknown)))
+  (:action reshape :parameters (?x - thing) :precondition (warm ?x) :semantics ((?x shape unknown)))
+  (:action bend :parameters (?x - thing) :precondition (soft ?x) :semantics ((?x hook unknown)))
+  (:action heat :parameters (?x - thing) :effect (warm ?x)))"""
+
+
+def test_subtype_relevance_most_specific_first(tmp_path):
+    """hooked depends on the hook; bend changes the hook itself, reshape its supertype shape,
+    reconfigure the configuration above it.  bend comes first but the wire cannot be softened;
+    reshape, after heating, does it."""
+    (tmp_path / "d.pddl").write_text(SHAPES)
+    (tmp_path / "p.pddl").write_text(
+        "(define (problem wire) (:domain shapes) (:objects wire - thing) (:init) (:goal (hooked wire)))")
+    task = load(tmp_path / "d.pddl", tmp_path / "p.pddl")
+    from affpddl.semattach.interface import FunctionBackend
+
+    # The wire is hooked once its shape (or the hook itself) has been changed; reconfiguring is not enough.
+    backend = FunctionBackend({"python:unused:hooked": lambda args, s: s.value(args[0], "hook") is not None
+                               or s.value(args[0], "shape") is not None})
+    expander = Expander(task.domain, task.problem, backend)
+    result = expander.solve()
+    assert result.plan == [("heat", ("wire",)), ("reshape", ("wire",))]
+    first = next(t for t in result.trace if t.kind == "expand")
+    assert [r.split(":")[0] for r in first.relevant] == ["(reshape wire)"]
+    assert "(bend wire): its precondition (soft wire) is false and no action can change it" in first.rejected
+    assert "(reconfigure wire): (hooked wire) would still be false after it" in first.rejected
+    xml = to_xml(result.tree)
+    assert xml == (GOLDEN / "subtype-relevance.xml").read_text()
+
+
+def test_trees_are_byte_identical_across_processes(tmp_path):
+    """The same input gives the same bytes, whatever the process's string-hash seed."""
+    import os
+    import subprocess
+
+    outputs = set()
+    for seed in ("0", "1", "12345"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        run = subprocess.run(
+            [sys.executable, "-m", "affpddl", "plan", str(ROOT / "domains" / "blocks.pddl"), str(ROOT / "problems" / "sussman.pddl")],
+            capture_output=True, text=True, env=env, check=True,
+        )
+        outputs.add(run.stdout)
+    assert len(outputs) == 1

@@ -66,6 +66,9 @@ class Relevant:
     def why(self) -> str:
         d = self.dependency
         c = self.change
+        if d.plain:
+            verb = "adds" if c.params and c.params[0] == m.TRUE else "deletes"
+            return f"its effect {verb} ({' '.join((d.disposition, *d.entity))})"
         what = f"the {d.disposition} of {' '.join(d.entity)}"
         if self.via_inheritance:
             return f"it changes the eeconfig of {' '.join(d.entity)} by affordance inheritance, so {what} may change"
