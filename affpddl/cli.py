@@ -299,20 +299,45 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
     """Plan, and print the reasoning step by step as the thesis lists it: which
     condition failed, its RelationTuples, which dispositions can change, which
     actions are relevant and why others were rejected, which siblings are
-    dependent, what was brought down.  For domains with attachments."""
+    dependent, what was brought down.  For a plain-PDDL domain: the regression
+    steps, from the goal back to the initial state."""
     import json
 
     from affpddl.planner.explain import explain_text, trace_data
 
     task = _load(domain, problem)
     if not task.domain.attachments:
-        raise click.UsageError("explain shows the semantic planner's reasoning: the domain has no (:attachments ...)")
+        click.echo(_explain_regression(task, timeout, max_expansions), nl=False)
+        return
     result = _semantic(task, domain, allow_code, timeout, max_expansions)
     if fmt == "json":
         data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace)}
         click.echo(json.dumps(data, indent=2))
     else:
         click.echo(explain_text(result), nl=False)
+
+
+def _explain_regression(task: Task, timeout, max_expansions) -> str:
+    """The regression steps of a plain-PDDL plan, from the goal back to the initial state."""
+    from affpddl.planner.plan import SearchLimit, plan_task
+
+    try:
+        result = plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions)
+    except SearchLimit as exc:
+        click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
+        raise _Exit(exitcodes.LIMIT) from None
+    if not result.found:
+        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN)
+    g = result.task
+    lines = ["Regression from the goal (a plain-PDDL domain: literals are regressed through the actions that achieve them)."]
+    for n, step in enumerate(reversed(result.steps), 1):
+        achieved = " ".join(sorted(g.literal_text(l) for l in step.achieved))
+        lines.append(f"{n}. {step.action.name} achieves {achieved}.")
+        lines.append(f"   Before it must hold: {' '.join(sorted(g.literal_text(l) for l in step.before)) or 'nothing'}.")
+    lines.append(f"The last subgoal holds in the initial state; the plan has {len(result.steps)} actions "
+                 f"({result.stats.expanded} subgoals expanded, {result.stats.pruned_mutex} pruned as mutex).")
+    return "\n".join(lines) + "\n"
 
 
 @main.command()

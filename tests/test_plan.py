@@ -162,3 +162,12 @@ def test_ipc_sweep_plans_are_valid(ipc_domain):
         text = render_plan(task.domain, task.problem, result, "plan")
         check = validate(task.domain, task.problem, read_plan(text))
         assert check.ok, f"{name}/{Path(problem_file).name}: {check.message}"
+
+
+def test_explain_a_plain_domain_shows_the_regression(files):
+    d, p = files(BLOCKS, SUSSMAN)
+    result = CliRunner().invoke(main, ["explain", d, p])
+    assert result.exit_code == 0
+    lines = result.stdout.splitlines()
+    assert lines[1] == "1. (stack a b) achieves (on a b)."
+    assert lines[-1].startswith("The last subgoal holds in the initial state; the plan has 6 actions")
