@@ -1,0 +1,336 @@
+"""The robot model: forward kinematics, Jacobians, inverse kinematics and collision checks (Pinocchio + coal).
+
+A `RobotModel` is built from a URDF (the built-in Fetch in `data/fetch.urdf`, or the user's file).  Every joint
+that is not an arm joint is locked at a fixed value (the scene's `:joints`, e.g. the torso height; otherwise 0
+clipped to its limits), and the base is placed at the scene's base pose through a free-flyer root joint that is
+locked too; `pin.buildReducedModel` removes them all.  What remains is the arm chain.
+
+Configurations `q` are Pinocchio configuration vectors of the reduced model: a continuous joint takes two
+entries (cos, sin), so `len(q) == nq != nv`.  Never index q by joint number; use `from_angles`/`to_angles` to go
+between q and one angle (or displacement) per arm joint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+try:  # coal ships with the pin wheel
+    import coal
+except ImportError:  # pragma: no cover - older wheels name it hppfcl
+    import hppfcl as coal  # type: ignore[no-redef]
+
+DATA = Path(__file__).with_name("data")
+FETCH_URDF = DATA / "fetch.urdf"
+FETCH_ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
+             "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
+FETCH_EE = "gripper_link"
+FETCH_TIP = "gripper_tip_link"
+BUILT_IN = {"fetch": (FETCH_URDF, FETCH_ARM, FETCH_EE)}
+
+
+def pose_matrix(position: Sequence[float] = (0.0, 0.0, 0.0),
+                orientation: Sequence[float] = (1.0, 0.0, 0.0, 0.0)) -> np.ndarray:
+    """4x4 from a position and a quaternion (w x y z), as affpddl.model.scene.Pose stores them."""
+    w, x, y, z = orientation
+    T = np.eye(4)
+    T[:3, :3] = pin.Quaternion(w, x, y, z).normalized().matrix()
+    T[:3, 3] = position
+    return T
+
+
+@dataclass(frozen=True)
+class IKResult:
+    q: np.ndarray | None  # the solution (a configuration vector), None when not solved
+    error: float  # final position error (m), inf when screened out
+    iterations: int
+    starts: int
+    reason: str = ""  # why it failed: 'out of reach', 'no convergence', 'in collision'
+
+    @property
+    def success(self) -> bool:
+        return self.q is not None
+
+
+class RobotModel:
+    """A robot arm on a fixed base in a scene of obstacles."""
+
+    def __init__(self, urdf: str | Path, arm: Sequence[str], end_effector: str,
+                 fixed: dict[str, float] | None = None, base: np.ndarray | None = None,
+                 package_dirs: Sequence[str | Path] = (), self_collision: bool = True) -> None:
+        urdf = str(urdf)
+        full = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
+        geom = pin.buildGeomFromUrdf(full, urdf, pin.GeometryType.COLLISION,
+                                     package_dirs=[str(p) for p in package_dirs])
+        fixed = dict(fixed or {})
+        names = list(full.names)
+        unknown = [j for j in list(arm) + list(fixed) if j not in names]
+        if unknown:
+            raise ValueError(f"{urdf}: no joint named {', '.join(unknown)}")
+        if not full.existFrame(end_effector):
+            raise ValueError(f"{urdf}: no link or frame named {end_effector}")
+        q_ref = pin.neutral(full)
+        base = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        q_ref[:7] = pin.SE3ToXYZQUAT(pin.SE3(base[:3, :3], base[:3, 3]))
+        locked = []
+        for jid in range(1, full.njoints):
+            name = names[jid]
+            if name in arm:
+                continue
+            locked.append(jid)
+            if name in fixed:
+                j = full.joints[jid]
+                if j.nq != 1:
+                    raise ValueError(f"{urdf}: joint {name} cannot be fixed at one value")
+                lo, hi = full.lowerPositionLimit[j.idx_q], full.upperPositionLimit[j.idx_q]
+                value = float(fixed[name])
+                if not lo - 1e-9 <= value <= hi + 1e-9:
+                    raise ValueError(f"{name} = {value} is outside its limits [{lo:g}, {hi:g}]")
+                q_ref[j.idx_q] = value
+            elif jid > 1 and full.joints[jid].nq == 1:  # 0 clipped to the limits
+                j = full.joints[jid]
+                q_ref[j.idx_q] = np.clip(0.0, full.lowerPositionLimit[j.idx_q], full.upperPositionLimit[j.idx_q])
+        self.model, self.geom = pin.buildReducedModel(full, geom, locked, q_ref)
+        self.data = self.model.createData()
+        self.arm_joints: tuple[str, ...] = tuple(self.model.names[1:])
+        if set(self.arm_joints) != set(arm):
+            raise ValueError(f"{urdf}: the arm {list(arm)} is not a set of movable joints")
+        self.end_effector = end_effector
+        self.ee_frame = self.model.getFrameId(end_effector)
+        self.base = base
+        self._robot_geoms = self.geom.ngeoms
+        self._obstacles: list[int] = []
+        self._self_pairs: list[tuple[int, int]] = []
+        joints = [self.model.joints[i] for i in range(1, self.model.njoints)]
+        self._bounded = [j.nq == 1 for j in joints]
+        self.lower = np.array([self.model.lowerPositionLimit[j.idx_q] if b else -math.pi
+                               for j, b in zip(joints, self._bounded)])
+        self.upper = np.array([self.model.upperPositionLimit[j.idx_q] if b else math.pi
+                               for j, b in zip(joints, self._bounded)])
+        self._reach_centre, self._reach = self._reach_sphere()
+        if self_collision:
+            self._self_pairs = self._default_self_pairs()
+        self._rebuild()
+
+    # construction ----------------------------------------------------------------------------------------------
+    @classmethod
+    def from_scene(cls, robot, base_dir: str | Path | None = None, **kwargs) -> "RobotModel":
+        """From an affpddl.model.scene.Robot: a built-in model name or a URDF with :arm and :end-effector."""
+        base = pose_matrix(robot.base.position, robot.base.orientation)
+        fixed = dict(robot.joints)
+        if robot.model is not None:
+            if robot.model not in BUILT_IN:
+                raise ValueError(f"unknown robot model {robot.model!r}; built in: {', '.join(BUILT_IN)}")
+            urdf, arm, ee = BUILT_IN[robot.model]
+            return cls(urdf, arm, ee, fixed=fixed, base=base, **kwargs)
+        path = Path(robot.urdf)
+        if base_dir is not None and not path.is_absolute():
+            path = Path(base_dir) / path
+        kwargs.setdefault("package_dirs", [path.parent])
+        return cls(path, robot.arm, robot.end_effector, fixed=fixed, base=base, **kwargs)
+
+    @classmethod
+    def fetch(cls, torso: float = 0.0, base: np.ndarray | None = None, **kwargs) -> "RobotModel":
+        return cls(FETCH_URDF, FETCH_ARM, FETCH_EE, fixed={"torso_lift_joint": torso}, base=base, **kwargs)
+
+    # configurations --------------------------------------------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    def from_angles(self, angles: Sequence[float]) -> np.ndarray:
+        """q from one value per arm joint (angles for revolute/continuous joints)."""
+        return pin.integrate(self.model, pin.neutral(self.model), np.asarray(angles, dtype=float))
+
+    def to_angles(self, q: np.ndarray) -> np.ndarray:
+        return pin.difference(self.model, pin.neutral(self.model), q)
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        a = self.to_angles(q)
+        b = np.array(self._bounded)
+        return bool(np.all(a[b] >= self.lower[b] - tol) and np.all(a[b] <= self.upper[b] + tol))
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        return self.from_angles(rng.uniform(self.lower, self.upper))
+
+    def neutral(self) -> np.ndarray:
+        return self.from_angles(np.clip(np.zeros(self.nv), self.lower, self.upper))
+
+    # kinematics ------------------------------------------------------------------------------------------------
+    def fk(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """4x4 world pose of the end effector (or of `frame`)."""
+        fid = self.ee_frame if frame is None else self.model.getFrameId(frame)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+
+    def jacobian(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """6 x nv Jacobian of the end effector in the world-aligned frame at its origin (linear; angular)."""
+        fid = self.ee_frame if frame is None else self.model.getFrameId(frame)
+        return pin.computeFrameJacobian(self.model, self.data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+
+    def _reach_sphere(self) -> tuple[np.ndarray, float]:
+        """A sphere about the first arm joint that holds every reachable end-effector position."""
+        pin.forwardKinematics(self.model, self.data, pin.neutral(self.model))
+        centre = self.data.oMi[1].translation.copy()
+        frame = self.model.frames[self.ee_frame]
+        length = float(np.linalg.norm(frame.placement.translation))
+        jid = frame.parentJoint
+        while jid > 1:
+            length += float(np.linalg.norm(self.model.jointPlacements[jid].translation))
+            jid = self.model.parents[jid]
+        return centre, length
+
+    def can_possibly_reach(self, position: Sequence[float]) -> bool:
+        return float(np.linalg.norm(np.asarray(position) - self._reach_centre)) <= self._reach + 1e-9
+
+    def ik(self, target: np.ndarray, q0: np.ndarray | None = None, *, position_only: bool = False,
+           tol: float = 1e-4, rot_tol: float = 1e-3, max_iter: int = 100, starts: int = 10, seed: int = 0,
+           damping: float = 1e-2, collision_free: bool = False, frame: str | None = None) -> IKResult:
+        """Damped-least-squares IK to a 4x4 target, joint limits enforced; q0 first, then seeded random starts.
+
+        The target is screened first: a position outside the arm's reach sphere is rejected without iterating.
+        """
+        target = np.asarray(target, dtype=float)
+        if not self.can_possibly_reach(target[:3, 3]):
+            return IKResult(None, math.inf, 0, 0, "out of reach")
+        fid = self.ee_frame if frame is None else self.model.getFrameId(frame)
+        goal = pin.SE3(target[:3, :3], target[:3, 3])
+        rng = np.random.default_rng(seed)
+        model, data = self.model, self.data
+        bounded = np.array(self._bounded)
+        total, best_err, reason = 0, math.inf, "no convergence"
+        for start in range(starts):
+            q = (self.neutral() if q0 is None else np.asarray(q0, dtype=float)) if start == 0 \
+                else self.random_configuration(rng)
+            for it in range(max_iter):
+                total += 1
+                pin.forwardKinematics(model, data, q)
+                cur = pin.updateFramePlacement(model, data, fid)
+                # error in the world-aligned frame at the end effector: position, rotation
+                e_pos = goal.translation - cur.translation
+                e_rot = cur.rotation @ pin.log3(cur.rotation.T @ goal.rotation)
+                pe, re = float(np.linalg.norm(e_pos)), float(np.linalg.norm(e_rot))
+                if pe < tol and (position_only or re < rot_tol):
+                    if collision_free and self.in_collision(q):
+                        reason = "in collision"
+                        break
+                    return IKResult(q, pe, total, start + 1)
+                J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+                if position_only:
+                    J, e = J[:3], e_pos
+                else:
+                    e = np.concatenate([e_pos, e_rot])
+                dv = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(J.shape[0]), e)
+                q = pin.integrate(model, q, dv)
+                a = self.to_angles(q)
+                if np.any(a[bounded] < self.lower[bounded]) or np.any(a[bounded] > self.upper[bounded]):
+                    a[bounded] = np.clip(a[bounded], self.lower[bounded], self.upper[bounded])
+                    q = self.from_angles(a)
+            best_err = min(best_err, pe)
+        return IKResult(None, best_err, total, starts, reason)
+
+    # collisions ------------------------------------------------------------------------------------------------
+    @property
+    def robot_geometries(self) -> list[str]:
+        return [self.geom.geometryObjects[i].name for i in range(self._robot_geoms)]
+
+    def add_obstacle(self, name: str, shape, pose: np.ndarray) -> None:
+        """A fixed obstacle: a coal shape (coal.Box(*size) etc.) at a 4x4 world pose."""
+        pose = np.asarray(pose, dtype=float)
+        obj = pin.GeometryObject(name, 0, pin.SE3(pose[:3, :3], pose[:3, 3]), shape)
+        self._obstacles.append(self.geom.addGeometryObject(obj))
+        self._rebuild()
+
+    def add_box(self, name: str, size: Sequence[float], pose: np.ndarray) -> None:
+        self.add_obstacle(name, coal.Box(*map(float, size)), pose)
+
+    def clear_obstacles(self) -> None:
+        for gid in sorted(self._obstacles, reverse=True):
+            self.geom.removeGeometryObject(self.geom.geometryObjects[gid].name)
+        self._obstacles = []
+        self._rebuild()
+
+    def _moving(self, gid: int) -> bool:
+        return self.geom.geometryObjects[gid].parentJoint != 0
+
+    def _rebuild(self) -> None:
+        self.geom.removeAllCollisionPairs()
+        for gid in range(self._robot_geoms):
+            if not self._moving(gid):  # base and locked links cannot meet a fixed obstacle by moving
+                continue
+            for oid in self._obstacles:
+                self.geom.addCollisionPair(pin.CollisionPair(gid, oid))
+        for a, b in self._self_pairs:
+            self.geom.addCollisionPair(pin.CollisionPair(a, b))
+        self.gdata = pin.GeometryData(self.geom)
+
+    def _default_self_pairs(self) -> list[tuple[int, int]]:
+        """Robot geometry pairs on joints at least three apart in the chain (fixed parts count as joint 0)
+        that are apart in the neutral configuration (the simplified shapes of neighbours overlap by design)."""
+        depth = {0: 0}
+        for jid in range(1, self.model.njoints):
+            depth[jid] = depth[self.model.parents[jid]] + 1
+        objs = self.geom.geometryObjects
+        cand = []
+        for a in range(self._robot_geoms):
+            for b in range(a + 1, self._robot_geoms):
+                ja, jb = objs[a].parentJoint, objs[b].parentJoint
+                if ja == jb or abs(depth[ja] - depth[jb]) < 3:
+                    continue
+                cand.append((a, b))
+        q = self.neutral()
+        keep = []
+        gd = pin.GeometryData(self.geom)
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, gd, q)
+        for a, b in cand:
+            req = coal.CollisionRequest()
+            res = coal.CollisionResult()
+            if not coal.collide(objs[a].geometry, _tf(gd.oMg[a]), objs[b].geometry, _tf(gd.oMg[b]), req, res):
+                keep.append((a, b))
+        return keep
+
+    def _update(self, q: np.ndarray) -> None:
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata, q)
+
+    def in_collision(self, q: np.ndarray, self_collision: bool = True) -> bool:
+        """Whether the robot at q touches an obstacle (or itself)."""
+        if self_collision or not self._self_pairs:
+            return bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, True))
+        self._update(q)
+        n = len(self._self_pairs)
+        for k in range(len(self.geom.collisionPairs) - n):
+            if pin.computeCollision(self.geom, self.gdata, k):
+                return True
+        return False
+
+    def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
+        out = []
+        for k, cp in enumerate(self.geom.collisionPairs):
+            if self.gdata.collisionResults[k].isCollision():
+                out.append((self.geom.geometryObjects[cp.first].name, self.geom.geometryObjects[cp.second].name))
+        return out
+
+
+def _tf(m: pin.SE3) -> "coal.Transform3s":
+    try:
+        return coal.Transform3s(m.rotation, m.translation)
+    except AttributeError:  # pragma: no cover
+        return coal.Transform3f(m.rotation, m.translation)
+
+
+def boxes_from_scene(scene) -> Iterable[tuple[str, tuple[float, float, float], np.ndarray]]:
+    """(name, size, pose) of the scene's box obstacles."""
+    from affpddl.model.scene import Box
+    for ob in scene.obstacles.values():
+        if isinstance(ob.shape, Box):
+            yield ob.name, ob.shape.size, pose_matrix(ob.pose.position, ob.pose.orientation)
