@@ -1,0 +1,144 @@
+"""A tool's surface mesh → convex parts (CoACD) → one superquadric per part.
+
+The analysis sees one watertight surface: a compound body is first unioned (`union_primitives`, manifold3d
+booleans) so nothing downstream can read how its parts were listed. Decompositions are cached in memory,
+keyed by a hash of the mesh's vertices and faces and the decomposition settings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+import trimesh
+
+from .superquadric import Superquadric, fit_superquadric
+
+__all__ = ["Part", "PartAnalysis", "union_primitives", "mesh_key", "analyse_parts", "clear_cache", "cache_info"]
+
+DEFAULT_THRESHOLD = 0.05  # notes: 0.05 separates a screwdriver's handle and shaft; an L splits into its 2 parts
+DEFAULT_POINTS = 600
+# CoACD's search effort: 40 iterations x 10 nodes is ~2.5x faster than its defaults (150 x 20) and gave the
+# same predicate verdicts on the 44 labelled fixtures (tests/test_shapes.py)
+MCTS_ITERATIONS = 40
+MCTS_NODES = 10  # surface points per part for the superquadric fit
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """One convex part: its hull (vertices, faces), surface samples and superquadric."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    points: np.ndarray
+    superquadric: Superquadric
+
+    @property
+    def centre(self) -> np.ndarray:
+        return self.superquadric.t
+
+    def extent_along(self, d: np.ndarray) -> tuple[float, float]:
+        p = self.vertices @ d
+        return float(p.min()), float(p.max())
+
+    def mesh(self) -> trimesh.Trimesh:
+        return trimesh.Trimesh(self.vertices, self.faces, process=False)
+
+
+@dataclass(frozen=True, eq=False)
+class PartAnalysis:
+    key: str
+    mesh: trimesh.Trimesh
+    parts: tuple[Part, ...]
+    seconds: float = 0.0  # time of the (uncached) decomposition + fits
+    settings: dict = field(default_factory=dict)
+
+
+def union_primitives(meshes: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    """One watertight mesh from overlapping primitives (manifold3d union)."""
+    if len(meshes) == 1:
+        out = meshes[0].copy()
+    else:
+        out = trimesh.boolean.union(meshes, engine="manifold")
+    if not out.is_watertight:
+        raise ValueError("the union of the primitives is not watertight")
+    return out
+
+
+def mesh_key(mesh: trimesh.Trimesh, **settings) -> str:
+    h = hashlib.sha1()
+    h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    h.update(repr(sorted(settings.items())).encode())
+    return h.hexdigest()
+
+
+_CACHE: OrderedDict[str, PartAnalysis] = OrderedDict()
+_CACHE_SIZE = 256
+_STATS = {"hits": 0, "misses": 0}
+
+
+def clear_cache() -> None:
+    _CACHE.clear()
+    _STATS.update(hits=0, misses=0)
+
+
+def cache_info() -> dict:
+    return {**_STATS, "size": len(_CACHE)}
+
+
+def _decompose(mesh: trimesh.Trimesh, threshold: float, max_parts: int, mcts_iterations: int,
+               mcts_nodes: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    import coacd
+
+    coacd.set_log_level("error")
+    cm = coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32))
+    parts = coacd.run_coacd(cm, threshold=threshold, max_convex_hull=max_parts, seed=0,
+                            mcts_iterations=mcts_iterations, mcts_nodes=mcts_nodes,
+                            preprocess_mode="off" if mesh.is_watertight else "auto")
+    out = [(np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)) for v, f in parts]
+    # a stable order, independent of CoACD's: by centroid, lexicographically
+    out.sort(key=lambda vf: tuple(np.round(vf[0].mean(axis=0), 6)))
+    return out
+
+
+def analyse_parts(
+    mesh: trimesh.Trimesh,
+    *,
+    threshold: float = DEFAULT_THRESHOLD,
+    max_parts: int = 16,
+    mcts_iterations: int = MCTS_ITERATIONS,
+    mcts_nodes: int = MCTS_NODES,
+    points_per_part: int = DEFAULT_POINTS,
+    noise: float = 0.0,
+    seed: int = 0,
+    use_cache: bool = True,
+) -> PartAnalysis:
+    """Decompose `mesh` into convex parts and fit a superquadric to `points_per_part` points sampled on each
+    part's surface (plus Gaussian `noise`, m, for tests). Deterministic for a given `seed`."""
+    import time
+
+    settings = dict(threshold=threshold, max_parts=max_parts, mcts_iterations=mcts_iterations, mcts_nodes=mcts_nodes, points=points_per_part, noise=noise, seed=seed)
+    key = mesh_key(mesh, **settings)
+    if use_cache and key in _CACHE:
+        _STATS["hits"] += 1
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    _STATS["misses"] += 1
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    parts = []
+    for i, (v, f) in enumerate(_decompose(mesh, threshold, max_parts, mcts_iterations, mcts_nodes)):
+        hull = trimesh.Trimesh(v, f, process=True)
+        pts, _ = trimesh.sample.sample_surface(hull, points_per_part, seed=seed + i)
+        if noise:
+            pts = pts + rng.normal(scale=noise, size=pts.shape)
+        parts.append(Part(np.asarray(hull.vertices), np.asarray(hull.faces), pts, fit_superquadric(pts)))
+    result = PartAnalysis(key, mesh, tuple(parts), time.perf_counter() - t0, settings)
+    if use_cache:
+        _CACHE[key] = result
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return result
