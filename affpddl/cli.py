@@ -218,9 +218,8 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
       affpddl plan domain.pddl problem.pddl -o tree.xml
       affpddl plan domain.pddl problem.pddl --format plan --timeout 30
     """
-    from affpddl.planner.ground import GroundingError
     from affpddl.planner.output import render_plan
-    from affpddl.planner.plan import SearchLimit, plan_task
+    from affpddl.planner.plan import plan_task
 
     task = _load(domain, problem)
     if task.domain.attachments:
@@ -229,25 +228,34 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
         return
-    try:
-        result = plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions)
-    except SearchLimit as exc:
-        click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
-        raise _Exit(exitcodes.LIMIT) from None
-    except GroundingError as exc:
-        raise DiagnosticError([Diagnostic.at_file(problem, str(exc))]) from None
-    if not result.found:
-        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
-        raise _Exit(exitcodes.NO_PLAN)
+    result = _search(lambda: plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions), problem)
     _write(render_plan(task.domain, task.problem, result, fmt), output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
 
 
+def _search(run, file: str):
+    """Run a planner: a limit is exit 3, no plan exit 1 (with the reason), a task that
+    cannot be grounded a diagnostic on `file`; otherwise the result."""
+    from affpddl.planner.ground import GroundingError
+    from affpddl.planner.regression import SearchLimit
+
+    try:
+        result = run()
+    except SearchLimit as exc:
+        click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
+        raise _Exit(exitcodes.LIMIT) from None
+    except GroundingError as exc:
+        raise DiagnosticError([Diagnostic.at_file(file, str(exc))]) from None
+    if not result.found:
+        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN)
+    return result
+
+
 def _semantic(task: Task, domain_file: str, allow_code: bool, timeout, max_expansions):
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion)."""
     from affpddl.planner.expansion import Expander
-    from affpddl.planner.plan import SearchLimit
     from affpddl.semattach.interface import python_backend
 
     builtin = [a for a in task.domain.attachments.values() if not a.is_python]
@@ -259,15 +267,8 @@ def _semantic(task: Task, domain_file: str, allow_code: bool, timeout, max_expan
             f"affpddl does not provide yet; bind it to a 'python:module:function' evaluator to plan symbolically",
         )])
     backend = python_backend(task.domain, domain_file, allow_code)
-    try:
-        result = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions).solve()
-    except SearchLimit as exc:
-        click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
-        raise _Exit(exitcodes.LIMIT) from None
-    if not result.found:
-        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
-        raise _Exit(exitcodes.NO_PLAN)
-    return result
+    expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
+    return _search(expander.solve, domain_file)
 
 
 def _render_semantic(task: Task, result, fmt: str) -> str:
@@ -319,16 +320,10 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
 
 def _explain_regression(task: Task, timeout, max_expansions) -> str:
     """The regression steps of a plain-PDDL plan, from the goal back to the initial state."""
-    from affpddl.planner.plan import SearchLimit, plan_task
+    from affpddl.planner.plan import plan_task
 
-    try:
-        result = plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions)
-    except SearchLimit as exc:
-        click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
-        raise _Exit(exitcodes.LIMIT) from None
-    if not result.found:
-        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
-        raise _Exit(exitcodes.NO_PLAN)
+    result = _search(lambda: plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions),
+                     task.problem.span.source.name if task.problem.span else "")
     g = result.task
     lines = ["Regression from the goal (a plain-PDDL domain: literals are regressed through the actions that achieve them)."]
     for n, step in enumerate(reversed(result.steps), 1):
