@@ -197,7 +197,10 @@ def _describe(mesh: trimesh.Trimesh, an: PartAnalysis, th: Thresholds) -> ToolDe
     parts = an.parts
     V = np.asarray(mesh.vertices)
     reasons: list[str] = []
-    main = int(np.argmax([max(p.superquadric.sizes) for p in parts]))
+    # the shaft: the longest stick-like part (a skillet's handle, not its wider pan); else the largest part
+    sizes = [max(p.superquadric.sizes) for p in parts]
+    sticks = [i for i, p in enumerate(parts) if _stick(p, th)[0]]
+    main = max(sticks, key=lambda i: (sizes[i], -i)) if sticks else int(np.argmax(sizes))
     shaft = parts[main]
     _, d = _stick(shaft, th)
     d = _axis_sign(d / np.linalg.norm(d))
