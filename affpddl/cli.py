@@ -223,7 +223,7 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
 
     task = _load(domain, problem)
     if task.domain.attachments:
-        result = _semantic(task, domain, allow_code, timeout, max_expansions)
+        result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
         _write(_render_semantic(task, result, fmt), output)
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
@@ -253,22 +253,15 @@ def _search(run, file: str):
     return result
 
 
-def _semantic(task: Task, domain_file: str, allow_code: bool, timeout, max_expansions):
-    """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion)."""
+def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool, timeout, max_expansions):
+    """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result and the
+    backend that answered its attachments (its notes explain the geometric decisions)."""
     from affpddl.planner.expansion import Expander
-    from affpddl.semattach.interface import python_backend
+    from affpddl.semattach.interface import backend_for
 
-    builtin = [a for a in task.domain.attachments.values() if not a.is_python]
-    if builtin:
-        a = builtin[0]
-        raise DiagnosticError([Diagnostic(
-            Severity.ERROR, a.span,
-            f"'{a.name}' is evaluated by the built-in geometric evaluator '{a.evaluator}', which this version of "
-            f"affpddl does not provide yet; bind it to a 'python:module:function' evaluator to plan symbolically",
-        )])
-    backend = python_backend(task.domain, domain_file, allow_code)
+    backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code)
     expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
-    return _search(expander.solve, domain_file)
+    return _search(expander.solve, domain_file), backend
 
 
 def _render_semantic(task: Task, result, fmt: str) -> str:
@@ -310,12 +303,13 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
     if not task.domain.attachments:
         click.echo(_explain_regression(task, timeout, max_expansions), nl=False)
         return
-    result = _semantic(task, domain, allow_code, timeout, max_expansions)
+    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
     if fmt == "json":
-        data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace)}
+        data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace),
+                "geometry": list(getattr(getattr(backend, "builtin", None), "notes", []))}
         click.echo(json.dumps(data, indent=2))
     else:
-        click.echo(explain_text(result), nl=False)
+        click.echo(explain_text(result, getattr(getattr(backend, "builtin", None), "notes", [])), nl=False)
 
 
 def _explain_regression(task: Task, timeout, max_expansions) -> str:

@@ -124,7 +124,8 @@ class _Failure(Exception):
 
 class Expander:
     def __init__(self, domain: m.Domain, problem: m.Problem, backend: Backend, *,
-                 max_expansions: int | None = None, timeout: float | None = None, max_ticks: int = 400) -> None:
+                 max_expansions: int | None = None, timeout: float | None = None, max_ticks: int = 400,
+                 initial: State | None = None) -> None:
         self.domain = domain
         self.problem = problem
         self.backend = backend
@@ -139,7 +140,8 @@ class Expander:
         self.timeout = timeout
         self.max_ticks = max_ticks
         self._changeable: dict[tuple, bool] = {}
-        self.initial = State(frozenset(problem.init))
+        # the problem's initial state, or an observed one (re-expansion during execution)
+        self.initial = initial if initial is not None else State(frozenset(problem.init))
         self.condition_ids, self.action_ids = bt.leaf_ids(
             [p.name for p in domain.predicates.values()], [a.name for a in domain.actions]
         )

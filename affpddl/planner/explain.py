@@ -7,7 +7,9 @@ import dataclasses
 from affpddl.planner.expansion import ExpansionResult, Trace
 
 
-def explain_text(result: ExpansionResult) -> str:
+def explain_text(result: ExpansionResult, notes: list[str] = ()) -> str:
+    """The trace as numbered steps; `notes` are the attachments' own decisions (the tool prototype,
+    each candidate tool accepted or rejected and why, the grasp), listed after the steps."""
     lines: list[str] = []
     n = 0
     for step in result.trace:
@@ -40,6 +42,9 @@ def explain_text(result: ExpansionResult) -> str:
             lines.append(f"The tree succeeds against the predicted state: {step.note}.")
         elif step.kind == "fail":
             lines.append(f"No plan: {step.note}.")
+    if notes:
+        lines.append("Geometric decisions (semantic attachments):")
+        lines.extend(f"- {note}" for note in notes)
     return "\n".join(lines) + "\n"
 
 

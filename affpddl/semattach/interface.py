@@ -9,7 +9,8 @@
 is a function `fn(args, state) -> bool` (predicate) or
 `fn(entity, params, state) -> list` (relation); it is imported only when the
 user allows it (`--allow-code`), with the domain file's folder on the import
-path.  The geometric evaluators plug into the same calls.
+path.  The built-in geometric evaluators (affpddl.semattach.geometric) plug
+into the same calls; `backend_for` combines both for a task.
 """
 
 from __future__ import annotations
@@ -73,3 +74,48 @@ def python_backend(domain: m.Domain, domain_file: str | Path, allow_code: bool) 
         target = predicates if a.name.lower() in domain.predicates else relations
         target[a.evaluator] = fn
     return FunctionBackend(predicates, relations)
+
+
+class CompositeBackend:
+    """Evaluators by name: Python ones first, the rest built in."""
+
+    def __init__(self, python: FunctionBackend, builtin: Backend | None) -> None:
+        self.python = python
+        self.builtin = builtin
+
+    def _pick(self, evaluator: str, table: dict) -> Backend:
+        if evaluator in table or self.builtin is None:
+            return self.python
+        return self.builtin
+
+    def evaluate(self, evaluator: str, args: tuple[str, ...], state: State) -> bool:
+        return self._pick(evaluator, self.python.predicates).evaluate(evaluator, args, state)
+
+    def sample(self, evaluator: str, entity: str, params: tuple, state: State) -> list[str]:
+        return self._pick(evaluator, self.python.relations).sample(evaluator, entity, params, state)
+
+
+def backend_for(domain: m.Domain, problem: m.Problem, domain_file: str | Path, problem_file: str | Path,
+                allow_code: bool) -> Backend:
+    """The backend a task needs: its Python evaluators (only with `allow_code`) and, when it binds a
+    built-in evaluator, the geometric backend over the problem's scene (meshes relative to the problem)."""
+    python = python_backend(domain, domain_file, allow_code)
+    builtin = [a for a in domain.attachments.values() if not a.is_python]
+    if not builtin:
+        return python
+    from affpddl.semattach.geometric import GeometricBackend
+    from affpddl.semattach.world import GeometryError
+
+    scene = problem.scene
+    if scene is None or scene.robot is None:
+        a = builtin[0]
+        raise DiagnosticError([Diagnostic(
+            Severity.ERROR, problem.span,
+            f"'{a.name}' is evaluated by the built-in geometric evaluator '{a.evaluator}', which needs the "
+            f"problem's (:scene ...) with a robot",
+        )])
+    try:
+        geometric = GeometricBackend(scene, Path(problem_file).resolve().parent)
+    except GeometryError as exc:
+        raise DiagnosticError([Diagnostic(Severity.ERROR, exc.span or problem.span, exc.message)]) from None
+    return CompositeBackend(python, geometric)

@@ -13,6 +13,7 @@ between q and one angle (or displacement) per arm joint.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -32,6 +33,42 @@ FETCH_ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
 FETCH_EE = "gripper_link"
 FETCH_TIP = "gripper_tip_link"
 BUILT_IN = {"fetch": (FETCH_URDF, FETCH_ARM, FETCH_EE)}
+
+
+_PROLOG = re.compile(rb"<!--.*?-->|<\?.*?\?>|<!(?P<decl>DOCTYPE|ENTITY)\b|<[A-Za-z_:]", re.DOTALL | re.IGNORECASE)
+
+
+def scan_urdf(path: str | Path) -> None:
+    """Refuse a URDF that declares a DTD or entities, before any XML parser sees it.
+
+    Entity declarations are the way to a "billion laughs" file (a few hundred bytes that expand to
+    gigabytes); a URDF never needs them.  Only the prolog is read for them (a DOCTYPE must come before
+    the root element).  A `DiagnosticError` at FILE:LINE:COL of the declaration (or naming the file,
+    when it cannot be read) says what is wrong."""
+    from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity, Source, Span
+
+    name = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise DiagnosticError([Diagnostic.at_file(name, f"cannot read the URDF file: {exc.strerror}")]) from None
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):  # UTF-16, with its byte order mark
+        data = data.decode("utf-16", "replace").encode("utf-8")
+    for match in _PROLOG.finditer(data):
+        if match.group("decl") is None:
+            if match.group().startswith((b"<!--", b"<?")):
+                continue
+            return  # the root element: no DOCTYPE before it
+        before = data[: match.start()].decode("utf-8", "replace")
+        line = before.count("\n") + 1
+        col = len(before) - (before.rfind("\n") + 1) + 1
+        source = Source(name, data.decode("utf-8", "replace"))
+        what = match.group("decl").decode().upper()
+        raise DiagnosticError([Diagnostic(
+            Severity.ERROR, Span(source, line, col, line, col + len(match.group())),
+            f"this URDF file has a <!{what} ...> declaration; affpddl reads no DTD or entity declarations in a "
+            f"URDF (entities can expand without bound, as in a 'billion laughs' file): remove it",
+        )])
 
 
 def pose_matrix(position: Sequence[float] = (0.0, 0.0, 0.0),
@@ -64,6 +101,7 @@ class RobotModel:
                  fixed: dict[str, float] | None = None, base: np.ndarray | None = None,
                  package_dirs: Sequence[str | Path] = (), self_collision: bool = True) -> None:
         urdf = str(urdf)
+        scan_urdf(urdf)  # no DTD, no entities: nothing for an XML parser to expand
         full = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
         geom = pin.buildGeomFromUrdf(full, urdf, pin.GeometryType.COLLISION,
                                      package_dirs=[str(p) for p in package_dirs])
@@ -105,6 +143,7 @@ class RobotModel:
         self.base = base
         self._robot_geoms = self.geom.ngeoms
         self._obstacles: list[int] = []
+        self._attached: list[int] = []
         self._self_pairs: list[tuple[int, int]] = []
         joints = [self.model.joints[i] for i in range(1, self.model.njoints)]
         self._bounded = [j.nq == 1 for j in joints]
@@ -259,12 +298,43 @@ class RobotModel:
         self._obstacles = []
         self._rebuild()
 
+    def obstacle_ids(self, name: str) -> list[int]:
+        """Geometry ids of the obstacles called `name` or `name#k` (the pieces of one solid)."""
+        objs = self.geom.geometryObjects
+        return [gid for gid in self._obstacles if objs[gid].name == name or objs[gid].name.startswith(name + "#")]
+
+    def set_obstacle_pose(self, gid: int, pose: np.ndarray) -> None:
+        """Move a fixed obstacle (a body of the scene at another predicted pose)."""
+        pose = np.asarray(pose, dtype=float)
+        self.geom.geometryObjects[gid].placement = pin.SE3(pose[:3, :3], pose[:3, 3])
+
+    def attach(self, pieces: Sequence[tuple[object, np.ndarray]], name: str = "tool") -> None:
+        """Attach rigid geometry to the end effector (a held tool): coal shapes at 4x4 placements in the
+        end-effector frame.  It moves with the arm and is checked against every obstacle (not the arm)."""
+        self.detach()
+        frame = self.model.frames[self.ee_frame]
+        jMf = frame.placement.homogeneous
+        for k, (shape, placement) in enumerate(pieces):
+            jMg = jMf @ np.asarray(placement, dtype=float)
+            obj = pin.GeometryObject(f"{name}#{k}", frame.parentJoint, frame.parentFrame,
+                                     pin.SE3(jMg[:3, :3], jMg[:3, 3]), shape)
+            self._attached.append(self.geom.addGeometryObject(obj))
+        self._rebuild()
+
+    def detach(self) -> None:
+        if not self._attached:
+            return
+        for gid in sorted(self._attached, reverse=True):
+            self.geom.removeGeometryObject(self.geom.geometryObjects[gid].name)
+        self._attached = []
+        self._rebuild()
+
     def _moving(self, gid: int) -> bool:
         return self.geom.geometryObjects[gid].parentJoint != 0
 
     def _rebuild(self) -> None:
         self.geom.removeAllCollisionPairs()
-        for gid in range(self._robot_geoms):
+        for gid in list(range(self._robot_geoms)) + self._attached:
             if not self._moving(gid):  # base and locked links cannot meet a fixed obstacle by moving
                 continue
             for oid in self._obstacles:

@@ -1,0 +1,555 @@
+"""The built-in geometric evaluators, behind the planner's one attachment interface.
+
+`GeometricBackend(scene, base_dir)` implements `evaluate(evaluator, args,
+state)` and `sample(evaluator, entity, params, state)` (affpddl.semattach.
+interface) for the evaluator names of affpddl.semattach.registry, by real
+computations on the scene: the robot model (Pinocchio, robot.py), the world's
+collision layer (coal, world.py), the tool shape analysis (shapes/) and the
+Augment operator's prototype and grasps (augment.py).
+
+What the evaluators read from the planner's predicted state (the contract
+between a domain and these evaluators; domains/tooluse.pddl follows it):
+
+- `(o, pose)`: where body o is: a region's name (its centre, at o's resting
+  height and orientation) or a pose this backend sampled (`o@x,y`); absent:
+  the scene's initial pose.
+- `(r, eeconfig)` with `(t, boundedness) = true`: the robot holds t as a tool
+  (affordance inheritance): t is the last link of the chain, every reach check
+  uses it.  `(o, boundedness) = true` without eeconfig: o is held (picked up).
+
+The end effector is the gripper or the held tool.  Contact modes: a flat end
+pushes (the contact on the object's side facing the robot, pushing away from
+the robot base), a hook pulls (the contact behind the object, pulling toward
+the robot base); the bare gripper pushes with its fingertips and grasps.
+Engage frames are horizontal: x is the direction of motion, rotation about it
+is free.  Every answer is memoised by the geometric situation it depends on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from affpddl.planner.state import State
+from affpddl.semattach.robot import RobotModel, pose_matrix
+from affpddl.semattach.world import World
+
+POSE, EECONFIG, BOUNDEDNESS, TRUE = "pose", "eeconfig", "boundedness", "true"
+PUSH, PULL, GRASP = "push", "pull", "grasp"
+CONTACT = {PUSH: "flat-end", PULL: "hook"}  # the prototype's contact requirement per mode
+ENGAGE_GAP = 0.01  # m between the contact and the object's surface at the engage pose
+LIFT = 0.005  # m: grasps and tips kept this far above a support surface
+FINGERTIP = 0.031  # m from gripper_link to the fingertips along the gripper's x (notes/geometry.md)
+ROLLS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
+SAMPLES = 6  # candidate values a sampler returns
+COMFORT = 0.8  # m, horizontal distance from the arm's first joint that the hand reaches in most orientations
+PITCHES = (0.0, math.radians(25.0))  # the end effector level, and pointing down at the contact
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-12 else v
+
+
+def frame_along(origin, x_axis, roll: float = 0.0) -> np.ndarray:
+    """A 4x4 frame at origin whose x is `x_axis`, z as close to world up as possible, then rolled about x."""
+    x = _unit(np.asarray(x_axis, dtype=float))
+    up = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.95 else np.array([1.0, 0.0, 0.0])
+    y = _unit(np.cross(up, x))
+    z = np.cross(x, y)
+    c, s = math.cos(roll), math.sin(roll)
+    y, z = c * y + s * z, -s * y + c * z
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, origin
+    return T
+
+
+@dataclass
+class HeldTool:
+    """A tool in the gripper: how it is held and the contact regions it offers (gripper_link frame)."""
+
+    name: str
+    grasps: dict[str, object] = field(default_factory=dict)  # mode -> augment.Grasp
+    contacts: dict[str, list[np.ndarray]] = field(default_factory=dict)  # mode -> contact frames in gripper_link
+
+
+class GeometricBackend:
+    """The built-in evaluators over one scene.  Deterministic; memoised."""
+
+    def __init__(self, scene, base_dir: str | Path | None = None, *, world: World | None = None,
+                 robot: RobotModel | None = None, ik_starts: int = 6) -> None:
+        if scene is None or scene.robot is None:
+            raise ValueError("the problem has no :scene with a robot; the geometric evaluators need one")
+        self.scene = scene
+        self.world = world if world is not None else World.from_scene(scene, base_dir)
+        self.robot_name = scene.robot.name
+        self.robot = robot if robot is not None else RobotModel.from_scene(scene.robot, base_dir)
+        self.ik_starts = ik_starts
+        self._pieces: dict[str, list[tuple[int, np.ndarray]]] = {}
+        for name, solid in self.world.solids.items():
+            for k, (shape, local) in enumerate(solid.pieces):
+                self.robot.add_obstacle(f"{name}#{k}", shape, solid.pose @ local)
+            self._pieces[name] = [(gid, local) for gid, (_, local) in
+                                  zip(self.robot.obstacle_ids(name), solid.pieces)]
+        self.base_poses = {name: self.world.solids[name].pose for name in self.world.bodies}
+        self.sampled: dict[str, np.ndarray] = {}  # sampled pose name -> 4x4
+        self.notes: list[str] = []  # decisions worth explaining (prototype, verdicts), in order, once each
+        self._memo: dict = {}
+        self._placed: tuple | None = None
+        self._attached: tuple | None = None
+        self._unreached: dict[tuple, tuple] = {}  # targets the bare gripper missed, in the order met
+
+    # ------------------------------------------------------------ the state --
+    def rebase(self, poses: dict[str, np.ndarray]) -> None:
+        """Take these as the bodies' poses where the state names none (re-planning from an observed
+        world, e.g. the simulator's); forgets every memoised answer."""
+        self.base_poses.update({k: np.asarray(v, dtype=float) for k, v in poses.items() if k in self.base_poses})
+        self._memo.clear()
+        self._unreached.clear()
+        self._placed = None
+
+    def pose_of(self, body: str, state: State) -> np.ndarray:
+        """The body's 4x4 pose in the predicted state."""
+        initial = self.base_poses[body]
+        value = state.value(body, POSE)
+        if value is None:
+            return initial
+        value = str(value)
+        if value in self.sampled:
+            return self.sampled[value]
+        region = self.world.regions.get(value)
+        if region is None:
+            return initial
+        T = initial.copy()
+        T[:2, 3] = region.centre[:2]
+        return T
+
+    def held_tool(self, robot: str, state: State) -> str | None:
+        tool = state.value(robot, EECONFIG)
+        if tool is None or state.value(str(tool), BOUNDEDNESS) != TRUE:
+            return None
+        return str(tool) if str(tool) in self.world.solids else None
+
+    def is_held(self, body: str, state: State) -> bool:
+        return state.value(body, BOUNDEDNESS) == TRUE
+
+    def _situation(self, state: State) -> tuple:
+        """What geometry depends on: every body's pose value and what is held."""
+        return tuple((b, str(state.value(b, POSE)), self.is_held(b, state)) for b in self.world.bodies)
+
+    def place(self, state: State, *, ignore: tuple[str, ...] = ()) -> None:
+        """Put the collision model in the state: bodies at their poses; held and ignored ones out of the way."""
+        key = (self._situation(state), ignore)
+        if key == self._placed:
+            return
+        for body in self.world.bodies:
+            pose = self.pose_of(body, state)
+            if body in ignore or self.is_held(body, state):
+                pose = pose.copy()
+                pose[2, 3] -= 100.0  # far below the floor: not an obstacle now
+            for gid, local in self._pieces[body]:
+                self.robot.set_obstacle_pose(gid, pose @ local)
+        self._placed = key
+
+    def poses(self, state: State) -> dict[str, np.ndarray]:
+        """Every body's pose for the world's queries; a held body is out of the way (with the robot)."""
+        out = {}
+        for b in self.world.bodies:
+            T = self.pose_of(b, state)
+            if self.is_held(b, state):
+                T = T.copy()
+                T[2, 3] -= 100.0
+            out[b] = T
+        return out
+
+    # ------------------------------------------------------- the interface --
+    def evaluate(self, evaluator: str, args: tuple[str, ...], state: State) -> bool:
+        fn = getattr(self, "_" + evaluator.replace("-", "_"), None)
+        if fn is None:
+            raise KeyError(f"no built-in evaluator named {evaluator!r}")
+        return bool(fn(*args, state))
+
+    def sample(self, evaluator: str, entity: str, params: tuple, state: State) -> list[str]:
+        fn = getattr(self, "_sample_" + evaluator.replace("-", "_"), None)
+        if fn is None:
+            raise KeyError(f"no built-in sampler named {evaluator!r}")
+        return fn(entity, tuple(str(p) for p in params), state)
+
+    # --------------------------------------------------------- predicates --
+    def _hand_empty(self, robot: str, state: State) -> bool:
+        return state.value(robot, BOUNDEDNESS) != TRUE
+
+    def _holding(self, body: str, robot: str, state: State) -> bool:
+        return self.is_held(body, state) and state.value(robot, BOUNDEDNESS) == TRUE
+
+    def _object_free(self, body: str, state: State) -> bool:
+        if self.is_held(body, state):
+            return False
+        poses = self.poses(state)
+        return not any(self.world.support(other, poses[other], poses) == body
+                       for other in self.world.bodies if other != body and not self.is_held(other, state))
+
+    def _object_at_pose(self, body: str, where: str, state: State) -> bool:
+        if self.is_held(body, state):
+            return False
+        position = self.pose_of(body, state)[:3, 3]
+        if where in self.sampled:
+            return float(np.linalg.norm(position[:2] - self.sampled[where][:2, 3])) < 0.01
+        region = self.world.regions.get(where)
+        return region is not None and bool(region.contains(position))
+
+    def _is_slidable(self, body: str, state: State) -> bool:
+        return not self.is_held(body, state) and self.world.is_slidable(body, self.pose_of(body, state), self.poses(state))
+
+    def _is_rollable(self, body: str, state: State) -> bool:
+        return not self.is_held(body, state) and self.world.is_rollable(body, self.pose_of(body, state))
+
+    def target_pose(self, body: str, where: str, state: State) -> np.ndarray | None:
+        if where in self.sampled:
+            return self.sampled[where]
+        region = self.world.regions.get(where)
+        if region is None:
+            return None
+        T = self.pose_of(body, state).copy()
+        T[:2, 3] = region.centre[:2]
+        return T
+
+    def _straight_line_exists(self, body: str, where: str, state: State) -> bool:
+        if self.is_held(body, state):
+            return False
+        start, end = self.pose_of(body, state), self.target_pose(body, where, state)
+        if end is None:
+            return False
+        key = ("line", body, where, self._situation(state))
+        if key not in self._memo:
+            self._memo[key] = self.world.sweep_free(body, start, end, self.poses(state))
+        return self._memo[key]
+
+    # ----------------------------------------------------------- samplers --
+    def _name_pose(self, body: str, T: np.ndarray) -> str:
+        name = f"{body}@{T[0, 3]:.3f},{T[1, 3]:.3f}"
+        self.sampled.setdefault(name, T)
+        return name
+
+    def _reach_score(self, current: np.ndarray):
+        """A sampler's order (higher first): within the arm's comfortable horizontal reach of its first joint
+        (COMFORT) all places count alike, beyond it each metre costs twice a metre of travel from `current`."""
+        centre = self.robot._reach_centre[:2]
+        here = np.asarray(current, dtype=float)[:2]
+
+        def score(position) -> float:
+            p = np.asarray(position, dtype=float)[:2]
+            return -2.0 * max(0.0, float(np.linalg.norm(p - centre)) - COMFORT) - float(np.linalg.norm(p - here))
+
+        return score
+
+    def _sample_straight_line_poses(self, body: str, params: tuple[str, ...], state: State) -> list[str]:
+        """Poses of the body joined to the region by a free straight line, easiest to reach first."""
+        if not params or params[0] not in self.world.regions or self.is_held(body, state):
+            return []
+        key = ("f_sl", body, params[0], self._situation(state))
+        if key not in self._memo:
+            poses = self.poses(state)
+            poses = self.world.line_poses(body, params[0], poses, n=SAMPLES,
+                                          reachable=self._reach_score(poses[body][:3, 3]))
+            self._memo[key] = [self._name_pose(body, T) for T in poses]
+        return self._memo[key]
+
+    def _sample_reachable_poses(self, body: str, params: tuple[str, ...], state: State) -> list[str]:
+        """Poses of the body, joined to its current pose by a free straight line on its support, at which
+        the robot's current end effector reaches it; the nearest first.  Candidates lie on the line toward
+        the robot's base and on lines fanned out from it."""
+        if self.is_held(body, state):
+            return []
+        robot = params[0] if params else self.robot_name
+        key = ("reach-poses", body, robot, self._situation(state), self.held_tool(robot, state))
+        if key in self._memo:
+            return self._memo[key]
+        poses = self.poses(state)
+        current = poses[body]
+        toward = -self.radial(current[:3, 3])
+        out: list[str] = []
+        for step in np.arange(0.04, 0.61, 0.04):
+            for angle in (0.0, 0.35, -0.35):
+                c, s_ = math.cos(angle), math.sin(angle)
+                u = np.array([c * toward[0] - s_ * toward[1], s_ * toward[0] + c * toward[1], 0.0])
+                T = current.copy()
+                T[:3, 3] = current[:3, 3] + u * step
+                if self.world.collides(body, T, poses) or self.world.support(body, T, poses) is None \
+                        or not self.world.sweep_free(body, current, T, poses):
+                    continue
+                name = self._name_pose(body, T)
+                if self._can_reach_object(body, robot, state.with_values({(body, POSE): name})):
+                    out.append(name)
+            if len(out) >= SAMPLES // 2:
+                break
+        self._memo[key] = out
+        return out
+
+    # -------------------------------------------------------------- reach --
+    def radial(self, position) -> np.ndarray:
+        """Horizontal unit vector from the robot's base to a position."""
+        d = np.asarray(position, dtype=float)[:3] - self.robot.base[:3, 3]
+        d[2] = 0.0
+        return _unit(d)
+
+    def _solve(self, gripper_targets: list[np.ndarray]) -> np.ndarray | None:
+        """A collision-free IK solution for gripper_link at one of the targets (in order), or None."""
+        for T in gripper_targets:
+            res = self.robot.ik(T, collision_free=True, starts=self.ik_starts)
+            if res.success:
+                return res.q
+        return None
+
+    def engage_frames(self, body: str, state: State, mode: str) -> list[np.ndarray]:
+        """Contact frames on the body for a push (near side, pushing away from the base), a pull (far
+        side, pulling toward the base) or a grasp (about the body's upper half, approached radially or from
+        above).  Pushes and pulls are tried level and pitched down (the hand above the contact), at a low
+        and a middle height of the body; rotation about the motion direction is sampled (ROLLS)."""
+        T = self.pose_of(body, state)
+        centre = T[:3, 3]
+        d = self.radial(centre)
+        V = np.asarray(self.world.placed_mesh(body, T).vertices)
+        lo, hi = float(V[:, 2].min()), float(V[:, 2].max())
+        if mode == GRASP:
+            heights = (round(float(centre[2]), 4), round(max(float(centre[2]), hi - 0.02), 4))
+            side = [frame_along(np.array([centre[0], centre[1], z]), d, roll)
+                    for z in dict.fromkeys(heights) for roll in (0.0, math.pi / 2)]
+            top = [frame_along(np.array([centre[0], centre[1], max(hi - 0.02, lo + FINGERTIP + LIFT)]),
+                               (0.0, 0.0, -1.0), roll) for roll in (0.0, math.pi / 2)]
+            return side + top
+        along = (V - centre) @ d
+        heights = dict.fromkeys((round(lo + 0.35 * (hi - lo), 4), round(lo + 0.6 * (hi - lo), 4)))
+        rolls = (0.0, math.pi / 2) if mode == PUSH else ROLLS
+        if mode == PUSH:
+            point, direction = centre + d * (float(-along.min()) + ENGAGE_GAP), d
+        else:  # behind the object, pulling toward the base
+            point, direction = centre + d * (float(along.max()) + ENGAGE_GAP), -d
+        out = []
+        for pitch in PITCHES:
+            x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+            for z in heights:
+                for roll in rolls:
+                    out.append(frame_along(np.array([point[0], point[1], z]), x, roll))
+        return out
+
+    def gripper_contacts(self, mode: str) -> list[np.ndarray]:
+        """The bare gripper's contact frames in gripper_link: fingertips push along x; a grasp centres it."""
+        if mode == PUSH:
+            return [pose_matrix((FINGERTIP, 0.0, 0.0))]
+        if mode == GRASP:
+            return [np.eye(4)]
+        return []  # the bare gripper has no hook
+
+    def end_effector_contacts(self, robot: str, state: State, mode: str) -> list[np.ndarray]:
+        tool = self.held_tool(robot, state)
+        if tool is None:
+            return self.gripper_contacts(mode)
+        held = self.tool_in_hand(tool, state)
+        return [] if held is None else held.contacts.get(mode, [])
+
+    def _first_solution(self, frames: list[np.ndarray], contacts: list[np.ndarray]):
+        """(q, contact, frame) of the first collision-free IK solution putting a contact on a frame."""
+        for C in contacts:
+            inv = np.linalg.inv(C)
+            for F in frames:
+                G = F @ inv
+                if not self.robot.can_possibly_reach(G[:3, 3]):
+                    continue  # the cheap screen: outside the arm's reach sphere
+                res = self.robot.ik(G, collision_free=True, starts=self.ik_starts)
+                if res.success:
+                    return res.q, C, F
+        return None
+
+    def reach_solution(self, body: str, robot: str, state: State, mode: str):
+        """(q, contact frame in gripper_link, engage frame) for the end effector at the body, or None."""
+        contacts = self.end_effector_contacts(robot, state, mode)
+        if not contacts:
+            return None
+        tool = self.held_tool(robot, state)
+        key = ("reach", body, mode, tool, self._situation(state))
+        if key not in self._memo:
+            self._with_tool(tool, state, mode)
+            self.place(state, ignore=(body,) if mode == GRASP else ())
+            self._memo[key] = self._first_solution(self.engage_frames(body, state, mode), contacts)
+        return self._memo[key]
+
+    def _modes(self, robot: str, state: State) -> list[str]:
+        tool = self.held_tool(robot, state)
+        if tool is None:
+            return [GRASP, PUSH]
+        held = self.tool_in_hand(tool, state)
+        return [] if held is None else [m for m in (PUSH, PULL) if held.contacts.get(m)]
+
+    def _can_reach_object(self, body: str, robot: str, state: State) -> bool:
+        if self.is_held(body, state) or body not in self.world.solids:
+            return False
+        ok = any(self.reach_solution(body, robot, state, mode) is not None for mode in self._modes(robot, state))
+        if not ok and self.held_tool(robot, state) is None:
+            self._record_unreached(body, None, state)
+        return ok
+
+    def pose_point(self, where: str) -> np.ndarray | None:
+        if where in self.sampled:
+            return self.sampled[where][:3, 3]
+        if where in self.world.regions:
+            return np.asarray(self.world.regions[where].centre, dtype=float)
+        return None
+
+    def pose_frames(self, point: np.ndarray, mode: str) -> list[np.ndarray]:
+        d = self.radial(point)
+        direction = d if mode == PUSH else -d
+        out = []
+        for pitch in PITCHES:
+            x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+            out.extend(frame_along(point, x, roll) for roll in (ROLLS if mode == PULL else ROLLS[:2]))
+        return out
+
+    def pose_solution(self, where: str, robot: str, state: State, mode: str):
+        """(q, contact, frame) with the end effector's contact at the region's centre (or a sampled pose)."""
+        point = self.pose_point(where)
+        contacts = self.end_effector_contacts(robot, state, mode)
+        if point is None or not contacts or mode == GRASP:
+            return None
+        tool = self.held_tool(robot, state)
+        key = ("reach-pose", where, mode, tool, self._situation(state))
+        if key not in self._memo:
+            self._with_tool(tool, state, mode)
+            self.place(state)
+            self._memo[key] = self._first_solution(self.pose_frames(point, mode), contacts)
+        return self._memo[key]
+
+    def _can_reach_pose(self, where: str, robot: str, state: State) -> bool:
+        """The end effector's contact can be at the region's centre (or a sampled pose), in one of its modes."""
+        ok = any(self.pose_solution(where, robot, state, mode) is not None for mode in self._modes(robot, state))
+        if not ok and self.held_tool(robot, state) is None and self.pose_point(where) is not None:
+            self._record_unreached(None, self.pose_point(where), state)
+        return ok
+
+    # --------------------------------------------------------------- tools --
+    def _has_hook(self, robot: str, state: State) -> bool:
+        return PULL in self._modes(robot, state)
+
+    def _has_flat_end(self, robot: str, state: State) -> bool:
+        return PUSH in self._modes(robot, state)
+
+    def _has_sharp_end(self, robot: str, state: State) -> bool:
+        tool = self.held_tool(robot, state)
+        return tool is not None and self.describe(tool).has_sharp_end
+
+    def describe(self, tool: str):
+        """The tool's shape descriptor, from its geometry alone (cached by geometry)."""
+        from affpddl.semattach.shapes.predicates import describe_tool
+
+        solid = self.world.solids[tool]
+        return describe_tool(solid.mesh)
+
+    # ------------------------------------------------------------ Augment --
+    def _record_unreached(self, body: str | None, point, state: State) -> None:
+        """A target the bare gripper failed to reach: what the tool prototype must reach (thesis §5.1.1)."""
+        key = (body, None if point is None else tuple(np.round(point, 4)), self._situation(state))
+        if key not in self._unreached:
+            self._unreached[key] = (body, point, state)
+
+    def prototype_targets(self, mode: str) -> list[list[np.ndarray]]:
+        """Target sets for the prototype of a mode: one per variant (level, pitched down) over every target
+        the bare gripper failed to reach."""
+        sets: dict[int, list[np.ndarray]] = {}
+        for body, point, state in self._unreached.values():
+            if body is not None:
+                frames = self.engage_frames(body, state, mode)
+                per = len(frames) // len(PITCHES)
+                for k in range(len(PITCHES)):
+                    # the upper height, first roll, of each pitch: the easiest frame of that variant
+                    sets.setdefault(k, []).append(frames[k * per + per // 2 if per > 1 else k * per])
+            else:
+                d = self.radial(point)
+                direction = d if mode == PUSH else -d
+                for k, pitch in enumerate(PITCHES):
+                    x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+                    sets.setdefault(k, []).append(frame_along(np.asarray(point, dtype=float), x))
+        return [sets[k] for k in sorted(sets)]
+
+    def prototype(self, mode: str):
+        """The tool prototype for a mode (Algorithm 1): the least added length over the variants."""
+        from affpddl.semattach import augment
+
+        targets = self.prototype_targets(mode)
+        key = ("proto", mode, tuple(tuple(np.round(T, 4).ravel()) for ts in targets for T in ts))
+        if key in self._memo:
+            return self._memo[key]
+        self._with_tool(None, None)
+        best = None
+        for ts in targets:
+            proto = augment.prototype(self.robot, ts, contact=CONTACT[mode])
+            if best is None or (proto.converged, -proto.needed) > (best.converged, -best.needed):
+                best = proto
+        self._memo[key] = best
+        if best is not None:
+            self._note(f"tool prototype for {mode}: " + "; ".join(best.reasons))
+        return best
+
+    def _note(self, text: str) -> None:
+        if text not in self.notes:
+            self.notes.append(text)
+
+    def tool_in_hand(self, tool: str, state: State | None) -> HeldTool | None:
+        """How the tool is held for each mode (Augment): the prototype of the mode, the tool judged against it
+        from its geometry, and the first use with a reachable grasp of the tool where it lies.  None: no mode."""
+        from affpddl.semattach import augment
+
+        solid = self.world.solids[tool]
+        where = self.pose_of(tool, state) if state is not None else self.base_poses[tool]
+        key = ("held", tool, tuple(np.round(where, 4).ravel()), tuple(self._unreached))
+        if key in self._memo:
+            return self._memo[key]
+        held = HeldTool(tool, {}, {})
+        descriptor = self.describe(tool)
+        rigid = {"true": True, "false": False}.get(str(solid.properties.get("rigidity", "")).lower())
+        for mode in (PUSH, PULL):
+            proto = self.prototype(mode)
+            if proto is None:
+                continue
+            verdict = augment.judge(descriptor, proto, rigid=rigid, mesh=solid.mesh)
+            self._note(f"{tool} for {mode}: " + "; ".join(verdict.reasons))
+            if not verdict.accepted:
+                continue
+            self._with_tool(None, None)
+            if state is not None:
+                self.place(state, ignore=(tool,))
+            for use in verdict.uses:
+                grasps = augment.grasp_poses(descriptor, solid.mesh, use, where, robot=self.robot,
+                                             exclude=tuple(f"{tool}#{k}" for k in range(len(solid.pieces))))
+                grasp = next((g for g in grasps if g.reachable), None)
+                if grasp is not None:
+                    held.grasps[mode] = grasp
+                    held.contacts[mode] = [augment.tip_frame(grasp)]
+                    self._note(f"{tool} for {mode}: grasp at {_fmt(grasp.grasp_point)} ({grasp.approach}), "
+                               f"contact {use.contact} at {_fmt(use.point)}, lever {grasp.lever:.3f} m")
+                    break
+            else:
+                self._note(f"{tool} for {mode}: no use has a reachable grasp where it lies")
+        self._memo[key] = held if held.grasps else None
+        return self._memo[key]
+
+    def _with_tool(self, tool: str | None, state: State | None, mode: str | None = None) -> None:
+        """Attach the held tool's collision geometry to the chain, as held for `mode` (or its first mode)."""
+        held = self.tool_in_hand(tool, state) if tool is not None else None
+        grasp = None
+        if held is not None:
+            grasp = held.grasps.get(mode) or next(iter(held.grasps.values()))
+        key = (tool, id(grasp))
+        if key == self._attached:
+            return
+        self.robot.detach()
+        if grasp is not None:
+            T = grasp.T_tool_in_gripper
+            self.robot.attach([(shape, T @ local) for shape, local in self.world.solids[tool].pieces], name="held")
+        self._attached = key
+
+
+def _fmt(p) -> str:
+    return "(" + ", ".join(f"{float(v):.3f}" for v in p) + ")"
