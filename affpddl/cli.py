@@ -329,6 +329,114 @@ def _explain_regression(task: Task, timeout, max_expansions) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout, max_expansions):
+    """Plan a domain that binds the built-in geometric evaluators: the result and the geometric backend."""
+    if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
+        raise DiagnosticError([Diagnostic.at_file(
+            domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
+    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
+    return result, backend.builtin
+
+
+@main.command()
+@click.argument("domain", type=click.Path(dir_okay=False))
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("--tree", "tree_file", type=click.Path(dir_okay=False), help="Also write the tree that is run (BT.CPP XML).")
+@click.option("--gif", "gif_file", type=click.Path(dir_okay=False), help="Record the run as an animated GIF.")
+@click.option("--replans", type=click.IntRange(min=0), default=2, show_default=True,
+              help="Re-plan from the observed state at most this many times when the tree fails.")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, each time (exit 3).")
+@click.option("--max-expansions", type=click.IntRange(min=1), help="Planning expansion limit (exit 3).")
+@click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@_command
+def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansions, allow_code) -> None:
+    """Plan, then run the tree in BehaviorTree.CPP with its leaves acting in a PyBullet world of the scene.
+
+    Physics is on: the arm follows collision-free IK waypoints, a grasped tool is attached to the gripper,
+    bodies move only when something touches them.  When the tree fails, the task is planned again from the
+    observed state and the new tree run.  Prints each goal condition and whether it holds at the end.
+    Exit 0 when every goal holds, 1 when not (or when no plan exists), 3 on a limit.
+    """
+    from affpddl.bt.xml import to_xml
+    from affpddl.sim.execute import Executor
+    from affpddl.sim.render import GifRecorder
+    from affpddl.sim.world import SimWorld
+
+    task = _load(domain, problem)
+    result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions)
+    if tree_file:
+        _write(to_xml(result.tree), tree_file)
+        click.echo(f"wrote {tree_file}", err=True)
+    with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
+        executor = Executor(task.domain, task.problem, backend, sim, timeout=timeout)
+        recorder = GifRecorder(sim, gif_file) if gif_file else None
+        try:
+            outcome = executor.execute(replans=replans, first=result)
+        finally:
+            if recorder is not None:
+                recorder.save()
+    for n, run in enumerate(outcome.runs, 1):
+        label = "tree" if n == 1 else f"tree {n} (re-planned)"
+        click.echo(f"{label}: {run.status.lower()}; executed: {', '.join(run.executed) or 'nothing'}"
+                   + (f"; {run.failure}" if run.failure else ""))
+    for text, ok in outcome.goals:
+        click.echo(f"goal {text}: {'holds' if ok else 'does not hold'}")
+    if gif_file:
+        click.echo(f"wrote {gif_file}", err=True)
+    click.echo("success" if outcome.success else f"failure: {outcome.reason}")
+    if not outcome.success:
+        raise _Exit(exitcodes.NO_PLAN)
+
+
+def _floats(text: str | None, n: int, what: str):
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n:
+        raise click.BadParameter(f"{what} must be {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+@main.command()
+@click.argument("domain", type=click.Path(dir_okay=False))
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True, help="The picture of the scene (PNG).")
+@click.option("--tree", "tree_file", type=click.Path(dir_okay=False), help="Also draw the tree: .svg or .png.")
+@click.option("--eye", help="Camera position x,y,z (default: front-left, above).")
+@click.option("--target", help="Point the camera looks at, x,y,z (default: the scene's centre).")
+@click.option("--size", default="800,600", show_default=True, help="Image width,height in pixels.")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3).")
+@click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@_command
+def render(domain, problem, output, tree_file, eye, target, size, timeout, allow_code) -> None:
+    """Plan, and draw the scene: the tool prototype (its length and width from Algorithm 1) at the hardest
+    target, the chosen tool's contact region (red) and grasp point (green), the goal regions (blue)."""
+    from affpddl.sim.render import Camera, default_camera, render_png
+    from affpddl.sim.tree_svg import tree_png, tree_svg
+    from affpddl.sim.overlays import planning_overlays
+    from affpddl.sim.world import SimWorld
+
+    width, height = (int(v) for v in _floats(size, 2, "--size"))
+    eye_v, target_v = _floats(eye, 3, "--eye"), _floats(target, 3, "--target")
+    task = _load(domain, problem)
+    result, backend = _geometric(task, domain, problem, allow_code, timeout, None)
+    with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
+        camera = default_camera(sim, width, height)
+        if eye_v or target_v:
+            camera = Camera(eye_v or camera.eye, target_v or camera.target, camera.up, width, height, camera.fov)
+        render_png(sim, output, camera, planning_overlays(backend, result, task.domain))
+    click.echo(f"wrote {output}", err=True)
+    if tree_file:
+        if tree_file.lower().endswith(".png"):
+            tree_png(result.tree, tree_file)
+        else:
+            _write(tree_svg(result.tree), tree_file)
+        click.echo(f"wrote {tree_file}", err=True)
+
+
 @main.command()
 def evaluators() -> None:
     """List the built-in evaluators an (:attachments ...) section can bind, and the robot models.

@@ -1,6 +1,6 @@
 """The Augment operator's geometry (affpddl.semattach.augment): Algorithm 1's prototype, judging tools against it,
 end-on grasps. The robot is the built-in Fetch with the torso at 0.2 m; the channel scene is
-problems/push-screwdriver.pddl's table and walls (a 0.10 m gap).
+tests/scenes/channel.pddl's table and walls (a 0.10 m gap).
 
 Checks are independent of the code under test where they can be: the geometric minimum of Δl comes from
 RobotModel.ik (not augment's solver), collision claims are re-checked with coal / RobotModel.in_collision.

@@ -26,7 +26,7 @@ def test_check_prints_a_one_line_summary():
     assert result.exit_code == exitcodes.OK, result.output
     assert result.stdout.splitlines() == [
         "ok: domain tool-use: 3 types, 11 predicates, 6 actions, 23 RelationTuples, 11 properties; "
-        "problem push-screwdriver: 7 objects, 1 initial fact, 5 scene bodies, 3 obstacles, 1 region, a robot"
+        "problem push-screwdriver: 7 objects, 1 initial fact, 5 scene bodies, 6 obstacles, 1 region, a robot"
     ]
     assert result.stderr == ""
 

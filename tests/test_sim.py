@@ -1,6 +1,6 @@
 """affpddl.sim: the PyBullet world of a scene, its pictures, and pictures of behaviour trees.
 
-The scene is problems/push-screwdriver.pddl's (the thesis's channel: the can between two walls, the tools on the
+The scene is tests/scenes/channel.pddl's (the thesis's channel: the can between two walls, the tools on the
 left).  A test that needs a body the scene lacks (a block to push with the bare gripper) adds it to a copy.
 """
 
@@ -34,7 +34,7 @@ ROLLED = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
 
 @pytest.fixture(scope="module")
 def scene():
-    task = load(ROOT / "domains/tooluse.pddl", ROOT / "problems/push-screwdriver.pddl")
+    task = load(ROOT / "domains/tooluse.pddl", ROOT / "tests/scenes/channel.pddl")
     return task.problem.scene
 
 

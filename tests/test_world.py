@@ -21,7 +21,7 @@ from affpddl.semattach.world import CONTACT_TOL, GeometryError, World  # noqa: E
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"
-EXAMPLE = ROOT / "problems" / "push-screwdriver.pddl"
+EXAMPLE = ROOT / "tests" / "scenes" / "channel.pddl"
 TABLE = "(obstacle table :shape (box 1.2 1.2 0.75) :pose (1.0 0 0.375))"  # top at z = 0.75
 
 

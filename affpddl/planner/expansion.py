@@ -58,6 +58,9 @@ class Cond:
     uid: int
     link: int | None = None  # the upper-level condition this one stands for
 
+    def __deepcopy__(self, memo) -> "Cond":  # the atom is immutable: share it
+        return Cond(self.atom, self.negated, self.uid, self.link)
+
 
 @dataclass
 class Act:
@@ -65,6 +68,9 @@ class Act:
     args: tuple[str, ...]
     uid: int
     link: int | None = None  # the upper-level action this one was brought down from
+
+    def __deepcopy__(self, memo) -> "Act":  # the action model and the arguments are immutable: share them
+        return Act(self.action, self.args, self.uid, self.link)
 
     @property
     def binding(self) -> dict[str, str]:

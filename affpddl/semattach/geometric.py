@@ -40,13 +40,15 @@ from affpddl.semattach.world import World
 POSE, EECONFIG, BOUNDEDNESS, TRUE = "pose", "eeconfig", "boundedness", "true"
 PUSH, PULL, GRASP = "push", "pull", "grasp"
 CONTACT = {PUSH: "flat-end", PULL: "hook"}  # the prototype's contact requirement per mode
-ENGAGE_GAP = 0.01  # m between the contact and the object's surface at the engage pose
+ENGAGE_GAP = 0.015  # m between the contact and the object's surface at the engage pose
+CLEARANCE = 0.008  # m: every reach check keeps the arm (and a held tool) this far from everything else
 LIFT = 0.005  # m: grasps and tips kept this far above a support surface
 FINGERTIP = 0.031  # m from gripper_link to the fingertips along the gripper's x (notes/geometry.md)
 ROLLS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
 SAMPLES = 6  # candidate values a sampler returns
 COMFORT = 0.8  # m, horizontal distance from the arm's first joint that the hand reaches in most orientations
-PITCHES = (0.0, math.radians(25.0))  # the end effector level, and pointing down at the contact
+HEIGHTS = (0.35, 0.6, 0.85)  # contact heights, as fractions of the body's height
+PITCHES = (0.0, math.radians(25.0), math.radians(45.0))  # the end effector level, and pointing down at the contact
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -87,6 +89,7 @@ class GeometricBackend:
         self.world = world if world is not None else World.from_scene(scene, base_dir)
         self.robot_name = scene.robot.name
         self.robot = robot if robot is not None else RobotModel.from_scene(scene.robot, base_dir)
+        self.robot.set_margin(CLEARANCE)
         self.ik_starts = ik_starts
         self._pieces: dict[str, list[tuple[int, np.ndarray]]] = {}
         for name, solid in self.world.solids.items():
@@ -304,36 +307,60 @@ class GeometricBackend:
                 return res.q
         return None
 
-    def engage_frames(self, body: str, state: State, mode: str) -> list[np.ndarray]:
-        """Contact frames on the body for a push (near side, pushing away from the base), a pull (far
-        side, pulling toward the base) or a grasp (about the body's upper half, approached radially or from
-        above).  Pushes and pulls are tried level and pitched down (the hand above the contact), at a low
-        and a middle height of the body; rotation about the motion direction is sampled (ROLLS)."""
+    def motions(self, body: str, state: State, mode: str) -> list[np.ndarray]:
+        """Horizontal unit directions in which the body may be moved: for a push away from the robot's base,
+        for a pull toward it, and toward every region it has a free straight line to (in that order)."""
+        key = ("motions", body, mode, self._situation(state))
+        if key in self._memo:
+            return self._memo[key]
+        T = self.pose_of(body, state)
+        d = self.radial(T[:3, 3])
+        out = [d if mode == PUSH else -d]
+        for name in self.world.regions:
+            if self._object_at_pose(body, name, state) or not self._straight_line_exists(body, name, state):
+                continue
+            u = self.target_pose(body, name, state)[:3, 3] - T[:3, 3]
+            u[2] = 0.0
+            u = _unit(u)
+            if (u @ d > 0) == (mode == PUSH) and all(float(u @ v) < 0.98 for v in out):
+                out.append(u)
+        self._memo[key] = out
+        return out
+
+    def contact_point(self, body: str, T: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Where a contact pushing the body (at pose T) along `direction` touches it, ENGAGE_GAP away."""
+        V = np.asarray(self.world.placed_mesh(body, T).vertices)
+        along = (V - T[:3, 3]) @ direction
+        return T[:3, 3] + direction * (float(along.min()) - ENGAGE_GAP)
+
+    def engage_frames(self, body: str, state: State, mode: str,
+                      directions: list[np.ndarray] | None = None) -> list[np.ndarray]:
+        """Contact frames on the body.  Push or pull along each of `motions`: the contact on the side the
+        motion comes from, x the direction of motion, level and pitched down (the hand above the contact),
+        at a low, a middle and a high point of the body, rotation about x sampled (ROLLS).  Grasp: the body's
+        upper half approached radially or from above."""
         T = self.pose_of(body, state)
         centre = T[:3, 3]
-        d = self.radial(centre)
         V = np.asarray(self.world.placed_mesh(body, T).vertices)
         lo, hi = float(V[:, 2].min()), float(V[:, 2].max())
         if mode == GRASP:
+            d = self.radial(centre)
             heights = (round(float(centre[2]), 4), round(max(float(centre[2]), hi - 0.02), 4))
             side = [frame_along(np.array([centre[0], centre[1], z]), d, roll)
                     for z in dict.fromkeys(heights) for roll in (0.0, math.pi / 2)]
             top = [frame_along(np.array([centre[0], centre[1], max(hi - 0.02, lo + FINGERTIP + LIFT)]),
                                (0.0, 0.0, -1.0), roll) for roll in (0.0, math.pi / 2)]
             return side + top
-        along = (V - centre) @ d
-        heights = dict.fromkeys((round(lo + 0.35 * (hi - lo), 4), round(lo + 0.6 * (hi - lo), 4)))
-        rolls = (0.0, math.pi / 2) if mode == PUSH else ROLLS
-        if mode == PUSH:
-            point, direction = centre + d * (float(-along.min()) + ENGAGE_GAP), d
-        else:  # behind the object, pulling toward the base
-            point, direction = centre + d * (float(along.max()) + ENGAGE_GAP), -d
+        heights = tuple(dict.fromkeys(round(lo + f * (hi - lo), 4) for f in HEIGHTS))
+        rolls = ROLLS[:2] if mode == PUSH else ROLLS
         out = []
-        for pitch in PITCHES:
-            x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
-            for z in heights:
-                for roll in rolls:
-                    out.append(frame_along(np.array([point[0], point[1], z]), x, roll))
+        for direction in (self.motions(body, state, mode) if directions is None else directions):
+            point = self.contact_point(body, T, direction)
+            for pitch in PITCHES:
+                x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+                for z in heights:
+                    for roll in rolls:
+                        out.append(frame_along(np.array([point[0], point[1], z]), x, roll))
         return out
 
     def gripper_contacts(self, mode: str) -> list[np.ndarray]:
@@ -399,27 +426,52 @@ class GeometricBackend:
             return np.asarray(self.world.regions[where].centre, dtype=float)
         return None
 
-    def pose_frames(self, point: np.ndarray, mode: str) -> list[np.ndarray]:
+    def arrivals(self, point: np.ndarray, state: State, mode: str) -> list[np.ndarray]:
+        """Directions in which a body may arrive at a point: from each body with a free straight line to it
+        that is not there yet, then from the robot's base (a push) or toward it (a pull)."""
         d = self.radial(point)
-        direction = d if mode == PUSH else -d
-        out = []
-        for pitch in PITCHES:
-            x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
-            out.extend(frame_along(point, x, roll) for roll in (ROLLS if mode == PULL else ROLLS[:2]))
-        return out
+        found = []
+        for body in self.world.bodies:
+            if self.is_held(body, state):
+                continue
+            T = self.pose_of(body, state)
+            u = np.asarray(point, dtype=float) - T[:3, 3]
+            u[2] = 0.0
+            dist = float(np.linalg.norm(u))
+            if dist < 0.02:
+                continue
+            end = T.copy()
+            end[:2, 3] = np.asarray(point)[:2]
+            u = _unit(u)
+            if (u @ d > 0) == (mode == PUSH) and self.world.sweep_free(body, T, end, self.poses(state)):
+                found.append((dist, body, u))
+        return [(b, u) for _, b, u in sorted(found, key=lambda f: f[:2])] + [(None, d if mode == PUSH else -d)]
 
     def pose_solution(self, where: str, robot: str, state: State, mode: str):
-        """(q, contact, frame) with the end effector's contact at the region's centre (or a sampled pose)."""
+        """(q, contact, frame): the end of a stroke that brings a body to the region's centre (or a sampled
+        pose): the nearest body with a free straight line there, placed there, engaged along its arrival;
+        with no such body, the contact itself at the point."""
         point = self.pose_point(where)
         contacts = self.end_effector_contacts(robot, state, mode)
         if point is None or not contacts or mode == GRASP:
             return None
         tool = self.held_tool(robot, state)
         key = ("reach-pose", where, mode, tool, self._situation(state))
-        if key not in self._memo:
-            self._with_tool(tool, state, mode)
+        if key in self._memo:
+            return self._memo[key]
+        body, direction = self.arrivals(point, state, mode)[0]
+        self._with_tool(tool, state, mode)
+        if body is not None:
+            arrived = state.with_values({(body, POSE): where})
+            self.place(arrived)
+            frames = self.engage_frames(body, arrived, mode, [direction])
+        else:
             self.place(state)
-            self._memo[key] = self._first_solution(self.pose_frames(point, mode), contacts)
+            frames = []
+            for pitch in PITCHES:
+                x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+                frames.extend(frame_along(point, x, roll) for roll in (ROLLS if mode == PULL else ROLLS[:2]))
+        self._memo[key] = self._first_solution(frames, contacts)
         return self._memo[key]
 
     def _can_reach_pose(self, where: str, robot: str, state: State) -> bool:
@@ -455,23 +507,23 @@ class GeometricBackend:
             self._unreached[key] = (body, point, state)
 
     def prototype_targets(self, mode: str) -> list[list[np.ndarray]]:
-        """Target sets for the prototype of a mode: one per variant (level, pitched down) over every target
-        the bare gripper failed to reach."""
-        sets: dict[int, list[np.ndarray]] = {}
+        """Target sets for the prototype of a mode, one per pitch (PITCHES): over every target the bare
+        gripper failed to reach, the frame of its first motion at its middle height."""
+        sets: list[list[np.ndarray]] = [[] for _ in PITCHES]
         for body, point, state in self._unreached.values():
-            if body is not None:
-                frames = self.engage_frames(body, state, mode)
-                per = len(frames) // len(PITCHES)
-                for k in range(len(PITCHES)):
-                    # the upper height, first roll, of each pitch: the easiest frame of that variant
-                    sets.setdefault(k, []).append(frames[k * per + per // 2 if per > 1 else k * per])
-            else:
-                d = self.radial(point)
-                direction = d if mode == PUSH else -d
-                for k, pitch in enumerate(PITCHES):
-                    x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
-                    sets.setdefault(k, []).append(frame_along(np.asarray(point, dtype=float), x))
-        return [sets[k] for k in sorted(sets)]
+            for k, pitch in enumerate(PITCHES):
+                if body is not None:
+                    T = self.pose_of(body, state)
+                    direction = self.motions(body, state, mode)[0]
+                    c = self.contact_point(body, T, direction)
+                    V = np.asarray(self.world.placed_mesh(body, T).vertices)
+                    c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
+                else:
+                    direction = self.arrivals(point, state, mode)[0][1]
+                    c = np.asarray(point, dtype=float)
+                x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+                sets[k].append(frame_along(c, x))
+        return [ts for ts in sets if ts]
 
     def prototype(self, mode: str):
         """The tool prototype for a mode (Algorithm 1): the least added length over the variants."""
@@ -484,13 +536,18 @@ class GeometricBackend:
         self._with_tool(None, None)
         best = None
         for ts in targets:
-            proto = augment.prototype(self.robot, ts, contact=CONTACT[mode])
+            # the added link must clear the environment (obstacles), not the movable bodies (the thesis:
+            # "the collision depth between the augmented tool and the environment")
+            proto = augment.prototype(self.robot, ts, contact=CONTACT[mode], exclude=self._body_pieces())
             if best is None or (proto.converged, -proto.needed) > (best.converged, -best.needed):
                 best = proto
         self._memo[key] = best
         if best is not None:
             self._note(f"tool prototype for {mode}: " + "; ".join(best.reasons))
         return best
+
+    def _body_pieces(self) -> tuple[str, ...]:
+        return tuple(self.robot.geom.geometryObjects[gid].name for pieces in self._pieces.values() for gid, _ in pieces)
 
     def _note(self, text: str) -> None:
         if text not in self.notes:

@@ -144,6 +144,7 @@ class RobotModel:
         self._robot_geoms = self.geom.ngeoms
         self._obstacles: list[int] = []
         self._attached: list[int] = []
+        self.margin = 0.0
         self._self_pairs: list[tuple[int, int]] = []
         joints = [self.model.joints[i] for i in range(1, self.model.njoints)]
         self._bounded = [j.nq == 1 for j in joints]
@@ -342,6 +343,19 @@ class RobotModel:
         for a, b in self._self_pairs:
             self.geom.addCollisionPair(pin.CollisionPair(a, b))
         self.gdata = pin.GeometryData(self.geom)
+        self._apply_margin()
+
+    def set_margin(self, margin: float) -> None:
+        """Count as a collision any pair of the robot with an obstacle closer than `margin` (m): a safety
+        distance for motion that a real, imperfectly tracking arm needs.  0 (the default) is contact."""
+        self.margin = float(margin)
+        self._apply_margin()
+
+    def _apply_margin(self) -> None:
+        n_self = len(self._self_pairs)
+        reqs = self.gdata.collisionRequests
+        for k in range(len(self.geom.collisionPairs) - n_self):
+            reqs[k].security_margin = self.margin
 
     def _default_self_pairs(self) -> list[tuple[int, int]]:
         """Robot geometry pairs on joints at least three apart in the chain (fixed parts count as joint 0)
