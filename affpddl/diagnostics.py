@@ -18,6 +18,10 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 
+# Control characters and line separators, each shown as one space in a quoted source line.
+_ONE_COLUMN = {c: " " for c in [*range(0x20), 0x7F, *range(0x80, 0xA0), 0x2028, 0x2029]}
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class Source:
     """A file's name, as the user gave it, and its text."""
@@ -36,9 +40,10 @@ class Source:
         try:
             text = data.decode("utf-8")
         except UnicodeDecodeError as exc:
-            src = cls(name, data[: exc.start].decode("utf-8", "replace"))
-            line = src.text.count("\n") + 1
-            col = exc.start - (src.text.rfind("\n") + 1) + 1
+            before = data[: exc.start].decode("utf-8")
+            src = cls(name, data.decode("utf-8", "replace"))  # the whole line is shown, up to and past the byte
+            line = before.count("\n") + 1
+            col = len(before) - (before.rfind("\n") + 1) + 1
             span = Span(src, line, col, line, col + 1)
             raise DiagnosticError(
                 [Diagnostic(Severity.ERROR, span, f"invalid UTF-8 byte 0x{data[exc.start]:02x}")]
@@ -46,8 +51,9 @@ class Source:
         return cls(name, text)
 
     def line_text(self, line: int) -> str:
-        lines = self.text.splitlines()
-        return lines[line - 1] if 0 < line <= len(lines) else ""
+        """Line `line` (from 1) as the parser counts lines: only '\\n' ends one (a '\\r' before it is dropped)."""
+        lines = self.text.split("\n")
+        return lines[line - 1].removesuffix("\r") if 0 < line <= len(lines) else ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,13 +99,15 @@ class Diagnostic:
     def headline(self) -> str:
         """The first line: `FILE:LINE:COL: error: message`."""
         where = str(self.span) if self.span is not None else self.file
-        return f"{where}: {self.severity.value}: {self.message}"
+        return f"{where}: {self.severity.value}: {_printable(self.message)}"
 
     def render(self) -> str:
         """The headline, the offending source line and a caret under the fault."""
         if self.span is None:
             return self.headline()
-        text = self.span.source.line_text(self.span.line).expandtabs(1)
+        # One column per character, as the parser counts them: a tab or any other control
+        # character (a form feed, a stray '\r', U+2028) is shown as one space.
+        text = self.span.source.line_text(self.span.line).translate(_ONE_COLUMN)
         if not text.strip():
             return self.headline()
         start = self.span.column - 1
@@ -107,6 +115,14 @@ class Diagnostic:
         width = max(1, min(end, len(text)) - start)
         caret = " " * start + "^" + "~" * (width - 1)
         return f"{self.headline()}\n    {text}\n    {caret}"
+
+
+def _printable(message: str) -> str:
+    """The message with a control character quoted from the user's file written as an escape
+    ('\\x0c'), so that the headline stays one line of plain text."""
+    if message.isprintable():
+        return message
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
 
 
 class Diagnostics:

@@ -25,6 +25,38 @@ _lock = threading.Lock()
 _parser: Lark | None = None
 _builder = AstBuilder()
 
+# Forms may nest this deep.  Published domains nest at most about ten levels; the
+# compile pass and the planner walk formulas recursively, so a deeper file would
+# exhaust Python's stack.  The lexer counts the parentheses as it reads them.
+MAX_DEPTH = 100
+
+
+class _TooDeep(Exception):
+    def __init__(self, token: Token) -> None:
+        self.token = token
+
+
+class _Depth:
+    """The nesting depth of the parentheses read so far in the file being parsed."""
+
+    __slots__ = ("depth",)
+
+    def __init__(self) -> None:
+        self.depth = 0
+
+    def open(self, tok: Token) -> Token:
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise _TooDeep(tok)
+        return tok
+
+    def close(self, tok: Token) -> Token:
+        self.depth -= 1
+        return tok
+
+
+_depth = _Depth()
+
 # How each terminal is named in a message.
 _TERMINAL_WORDS = {
     "LPAR": "'('",
@@ -68,7 +100,8 @@ def _get_parser() -> Lark:
     global _parser
     if _parser is None:
         grammar = resources.files("affpddl.grammar").joinpath("pddl.lark").read_text(encoding="utf-8")
-        _parser = Lark(grammar, parser="lalr", lexer="contextual", transformer=_builder, start="start")
+        _parser = Lark(grammar, parser="lalr", lexer="contextual", transformer=_builder, start="start",
+                       lexer_callbacks={"LPAR": _depth.open, "RPAR": _depth.close})
     return _parser
 
 
@@ -78,10 +111,15 @@ def parse_source(source: Source, diagnostics: Diagnostics) -> ast.Domain | ast.P
     with _lock:
         parser = _get_parser()
         _builder.reset(source, diagnostics)
+        _depth.depth = 0
         try:
             return parser.parse(source.text)
         except UnexpectedInput as exc:
             diagnostics.extend([_describe_syntax_error(source, exc)])
+            raise DiagnosticError(diagnostics.sorted()) from None
+        except _TooDeep as exc:
+            message = f"forms nested more than {MAX_DEPTH} deep: affpddl reads at most {MAX_DEPTH} levels of parentheses"
+            diagnostics.error(_token_span(source, exc.token), message)
             raise DiagnosticError(diagnostics.sorted()) from None
 
 
@@ -94,8 +132,7 @@ def parse_file(path: str | Path, diagnostics: Diagnostics) -> ast.Domain | ast.P
 
 def _end_span(source: Source) -> Span:
     """The position just after the last character that is not blank or a comment."""
-    text = source.text
-    lines = text.splitlines() or [""]
+    lines = source.text.split("\n")  # as the lexer counts lines: a form feed or U+2028 does not end one
     for index in range(len(lines) - 1, -1, -1):
         code = lines[index].split(";", 1)[0].rstrip()
         if code:

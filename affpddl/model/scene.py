@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Union
 
-from affpddl.diagnostics import Diagnostics, Span, did_you_mean
+from affpddl.diagnostics import DiagnosticError, Diagnostics, Span, did_you_mean
 from affpddl.grammar import ast
 from affpddl.semattach.registry import ROBOT_MODELS
 
@@ -248,6 +248,7 @@ class SceneReader:
                     self.fail(attrs[only_urdf][0].span, f"{only_urdf} belongs with :urdf; the built-in model {model} knows its own")
         elif ":urdf" in attrs:
             urdf = self.file(attrs[":urdf"][1], "URDF file")
+            self.safe_urdf(urdf)
             for needed in (":arm", ":end-effector"):
                 if needed not in attrs:
                     self.fail(span, f"a robot given by :urdf needs {needed}")
@@ -392,6 +393,16 @@ class SceneReader:
         if not isinstance(datum, ast.DatumList):
             self.fail(_span(datum), f"expected {what}, found '{_text(datum)}'")
         return datum.items
+
+    def safe_urdf(self, path: str) -> None:
+        """A URDF with a DTD or entity declarations is refused here, before any parser reads it."""
+        from affpddl.semattach.robot import scan_urdf
+
+        try:
+            scan_urdf(path)
+        except DiagnosticError as exc:
+            self.d.extend(exc.diagnostics)
+            raise _Bad() from None
 
     def file(self, datum: ast.Datum, what: str) -> str:
         if not isinstance(datum, ast.String):

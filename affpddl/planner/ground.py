@@ -34,6 +34,9 @@ The steps, in order:
 Everything is deterministic: actions follow the declaration order of the
 schemas, and within a schema the declaration order of the objects bound to its
 parameters (the first parameter varying slowest).
+
+A `deadline` (affpddl.planner.limits) is checked every few hundred join steps,
+instances and reached actions: when the time is up, `SearchLimit` is raised.
 """
 
 from __future__ import annotations
@@ -42,10 +45,12 @@ from itertools import product
 from typing import Iterator
 
 from affpddl.model import model as m
+from affpddl.planner.limits import NO_DEADLINE, Deadline
 from affpddl.planner.task import GroundAction, GroundEffect, GroundTask
 
 DNF_CAP = 1024  # disjuncts per formula
 TOTAL_COST = "total-cost"
+PHASE = "while grounding the task"
 
 
 class GroundingError(ValueError):
@@ -270,7 +275,10 @@ class _RawAction:
 
 
 class _Grounder:
-    def __init__(self, domain: m.Domain, problem: m.Problem, keep_fluent: frozenset[str], dnf_cap: int) -> None:
+    def __init__(self, domain: m.Domain, problem: m.Problem, keep_fluent: frozenset[str], dnf_cap: int,
+                 deadline: Deadline = NO_DEADLINE) -> None:
+        self.deadline = deadline
+        self._ticks = 0  # the clock is read every 256 ticks
         self.domain = domain
         self.problem = problem
         self.cap = dnf_cap
@@ -383,6 +391,9 @@ class _Grounder:
         out = []
         inner = dict(s)
         for values in product(*(objs for _, objs in variables)):
+            self._ticks += 1
+            if not self._ticks & 255:
+                self.deadline.check(PHASE)
             inner.update(zip(names, values))
             g = self.inst(body, inner)
             if universal and g is False:
@@ -478,6 +489,9 @@ class _Grounder:
         if i == len(steps):
             yield s
             return
+        self._ticks += 1  # each call loops over at most the objects of a type, or the facts of a key
+        if not self._ticks & 255:
+            self.deadline.check(PHASE)
         kind, item, new_vars, checks, filters = steps[i]
         if kind == "var":
             v, objects = item
@@ -587,7 +601,9 @@ class _Grounder:
             order = schema.order
             found = [tuple(s[v] for v in order) for s in self.run_join(schema.plan, {})]
             found.sort(key=lambda args: tuple(oi[a] for a in args))
-            for args in found:
+            for k, args in enumerate(found):
+                if not k & 255:
+                    self.deadline.check(PHASE)
                 g = self.instantiate_precondition(schema, args)
                 if g is False:
                     continue
@@ -726,7 +742,9 @@ class _Grounder:
 
         has_costs = self.has_costs
         actions: list[GroundAction] = []
-        for r, ok in zip(raw, reached):
+        for k, (r, ok) in enumerate(zip(raw, reached)):
+            if not k & 255:
+                self.deadline.check(PHASE)
             if not ok:
                 continue
             variants = _absorb([c for c in (live(v) for v in r.variants) if c is not None])
@@ -835,6 +853,7 @@ class _Grounder:
             if reached[t]:
                 return
             reached[t] = 1
+            self.deadline.check(PHASE)  # once per action reached: its effects are grounded now
             r = raw[t]
             r.effects = self.ground_effects(r)
             new_atoms()
@@ -842,6 +861,8 @@ class _Grounder:
                 add_clause(cond, ~lit)
 
         for ai, r in enumerate(raw):
+            if not ai & 255:
+                self.deadline.check(PHASE)
             for v in r.variants:
                 add_clause(v, ai)
         while queue:
@@ -895,6 +916,8 @@ def ground(
     keep_fluent: frozenset[str] = frozenset(),
     *,
     dnf_cap: int = DNF_CAP,
+    deadline: Deadline | None = None,
 ) -> GroundTask:
-    """The ground task of `problem`; `keep_fluent` names (lower-case) predicates never to treat as static."""
-    return _Grounder(domain, problem, keep_fluent, dnf_cap).run()
+    """The ground task of `problem`; `keep_fluent` names (lower-case) predicates never to treat as static.
+    With a `deadline`, `SearchLimit` is raised when its time is up before the grounding is done."""
+    return _Grounder(domain, problem, keep_fluent, dnf_cap, deadline or NO_DEADLINE).run()

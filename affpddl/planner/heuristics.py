@@ -11,6 +11,11 @@ positive atoms, computed over reachable pairs); regression states containing
 one are spurious and pruned.  It over-approximates the reachable pairs (an
 action's conditional effects may all fire together, only unconditional deletes
 are counted), so it never prunes a reachable state.
+
+Each function takes an optional `deadline` (affpddl.planner.limits), the run's
+time limit, checked at loop granularity: `SearchLimit` when it is reached.  The
+h^2 and h^3 computations also have a time budget of their own, after which
+they give up (None: nothing is pruned) and the run goes on.
 """
 
 from __future__ import annotations
@@ -21,14 +26,17 @@ import time
 
 import numpy as np
 
+from affpddl.planner.limits import NO_DEADLINE, Deadline
 from affpddl.planner.task import GroundTask, atom_of, is_negative, neg, pos
 
 INF = math.inf
+PHASE = "while computing the heuristic"
+PHASE_MUTEX = "while computing the mutexes"
 
 
-def literal_costs(task: GroundTask, unit_costs: bool = False) -> list[float]:
+def literal_costs(task: GroundTask, unit_costs: bool = False, deadline: Deadline = NO_DEADLINE) -> list[float]:
     """h_add cost of every literal (index = literal), INF if unreachable."""
-    return relaxed_exploration(task, unit_costs)[0]
+    return relaxed_exploration(task, unit_costs, deadline)[0]
 
 
 class RelaxedPlans:
@@ -36,8 +44,8 @@ class RelaxedPlans:
     read off the best supporters of the one h_add exploration from the initial
     state; its value is the summed cost of its distinct actions."""
 
-    def __init__(self, task: GroundTask, unit_costs: bool = False) -> None:
-        self.costs, self.support = relaxed_exploration(task, unit_costs)
+    def __init__(self, task: GroundTask, unit_costs: bool = False, deadline: Deadline = NO_DEADLINE) -> None:
+        self.costs, self.support = relaxed_exploration(task, unit_costs, deadline)
         self.action_cost = [1.0 if unit_costs else a.cost for a in task.actions]
 
     def value(self, subgoal) -> float:
@@ -68,14 +76,14 @@ class RelaxedPlans:
         return total
 
 
-def relaxed_exploration(task: GroundTask, unit_costs: bool = False):
+def relaxed_exploration(task: GroundTask, unit_costs: bool = False, deadline: Deadline = NO_DEADLINE):
     """h_add costs of all literals and, for each literal with a positive cost,
     its best supporter: (action index, the literals that supporter needs)."""
-    cost, support, _ = _explore(task, unit_costs)
+    cost, support, _ = _explore(task, unit_costs, deadline)
     return cost, support
 
 
-def supporter_closures(task: GroundTask, unit_costs: bool = True):
+def supporter_closures(task: GroundTask, unit_costs: bool = True, deadline: Deadline = NO_DEADLINE):
     """The relaxed plans of single literals as bitsets, for a fast h_FF of regression states.
 
     Returns (costs, support, closure, rank): `closure[lit]` is an int whose bit
@@ -85,11 +93,13 @@ def supporter_closures(task: GroundTask, unit_costs: bool = True):
     with unit costs its h_FF value is the number of bits set.  Actions are
     ranked in the order their first supported literal was settled, so the
     closures of cheap literals are small ints."""
-    cost, support, order = _explore(task, unit_costs)
+    cost, support, order = _explore(task, unit_costs, deadline)
     rank = [-1] * len(task.actions)
     closure = [0] * len(cost)
     next_rank = 0
-    for lit in order:
+    for k, lit in enumerate(order):
+        if not k & 1023:
+            deadline.check(PHASE)
         s = support[lit]
         if s is None:
             continue
@@ -109,7 +119,7 @@ def supporter_closures(task: GroundTask, unit_costs: bool = True):
     return cost, support, closure, rank
 
 
-def _explore(task: GroundTask, unit_costs: bool = False):
+def _explore(task: GroundTask, unit_costs: bool = False, deadline: Deadline = NO_DEADLINE):
     n_lits = 2 * len(task.atoms)
     cost = [INF] * n_lits
     for atom in range(len(task.atoms)):
@@ -121,6 +131,8 @@ def _explore(task: GroundTask, unit_costs: bool = False):
     units_cost: list[float] = []
     units_action: list[int] = []
     for ai, action in enumerate(task.actions):
+        if not ai & 1023:
+            deadline.check(PHASE)
         c = 1.0 if unit_costs else action.cost
         for effect in action.effects:
             units_pre.append(tuple(set(action.precondition) | set(effect.condition)))
@@ -154,6 +166,8 @@ def _explore(task: GroundTask, unit_costs: bool = False):
         if done[lit] or c > cost[lit]:
             continue
         done[lit] = True
+        if not len(order) & 255:
+            deadline.check(PHASE)
         order.append(lit)
         for u in watchers[lit]:
             acc[u] += c
@@ -163,11 +177,12 @@ def _explore(task: GroundTask, unit_costs: bool = False):
     return cost, support, order
 
 
-def pair_mutexes(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 3000) -> np.ndarray | None:
+def pair_mutexes(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 3000,
+                 deadline: Deadline = NO_DEADLINE) -> np.ndarray | None:
     """A boolean matrix M with M[p, q] true when atoms p and q are never true together,
     or None when the task is too large or the time ran out (then nothing is pruned).
     Atoms that h^2 finds unreachable have no mutexes here (see `pair_reachable`)."""
-    reach = pair_reachable(task, time_limit, max_atoms)
+    reach = pair_reachable(task, time_limit, max_atoms, deadline)
     if reach is None:
         return None
     mutex = ~reach
@@ -177,7 +192,14 @@ def pair_mutexes(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 300
     return mutex
 
 
-def pair_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 3000) -> np.ndarray | None:
+def _stop_time(time_limit: float, deadline: Deadline) -> float:
+    """When a computation with a budget of its own stops: at its budget, or at the run's deadline if sooner."""
+    own = time.monotonic() + time_limit
+    return own if deadline.end is None else min(own, deadline.end)
+
+
+def pair_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 3000,
+                   deadline: Deadline = NO_DEADLINE) -> np.ndarray | None:
     """h^2 on positive atoms: a symmetric boolean matrix R with R[p, q] true when atoms p and q
     may hold together (R[p, p]: p may hold), or None when the task is too large or the time
     ran out.  It over-approximates the reachable pairs (an action's conditional effects may
@@ -187,13 +209,15 @@ def pair_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 3
     n = len(task.atoms)
     if n == 0 or n > max_atoms:
         return None
-    deadline = time.monotonic() + time_limit
+    stop = _stop_time(time_limit, deadline)
     reach = np.zeros((n, n), dtype=bool)  # reach[p, q]: p and q may hold together (reach[p, p]: p reachable)
     init = sorted(task.init)
     reach[np.ix_(init, init)] = True
 
     actions = []
-    for action in task.actions:
+    for ai, action in enumerate(task.actions):
+        if not ai & 255:
+            deadline.check(PHASE_MUTEX)
         pre = np.array(sorted({atom_of(l) for l in action.precondition if not is_negative(l)}), dtype=np.int64)
         adds = sorted({atom_of(e.literal) for e in action.effects if not is_negative(e.literal)})
         dels = {atom_of(e.literal) for e in action.effects if is_negative(e.literal) and not e.condition}
@@ -215,7 +239,8 @@ def pair_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 3
             if len(pre):
                 if version[pre].max() <= last[ai]:
                     continue
-                if time.monotonic() > deadline:
+                if time.monotonic() > stop:
+                    deadline.check(PHASE_MUTEX)  # the run's time is up, or only this computation's
                     return None
                 last[ai] = clock
                 if not reach[pre][:, pre].all():
@@ -240,7 +265,8 @@ def pair_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 3
     return reach
 
 
-def triple_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 300) -> np.ndarray | None:
+def triple_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int = 300,
+                     deadline: Deadline = NO_DEADLINE) -> np.ndarray | None:
     """h^3 over positive atoms: a symmetric boolean array R with R[p, q, r] true when atoms
     p, q and r may hold together (repeated indices: pairs and single atoms), or None when
     the task is too large or the time ran out.  Like `pair_mutexes` it over-approximates
@@ -253,14 +279,16 @@ def triple_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int =
     n = len(task.atoms)
     if n == 0 or n > max_atoms:
         return None
-    deadline = time.monotonic() + time_limit
+    stop = _stop_time(time_limit, deadline)
     R = np.zeros((n, n, n), dtype=bool)
     init = sorted(task.init)
     if init:
         R[np.ix_(init, init, init)] = True
     diag = np.arange(n)
     actions = []
-    for action in task.actions:
+    for ai, action in enumerate(task.actions):
+        if not ai & 255:
+            deadline.check(PHASE_MUTEX)
         pre = sorted({atom_of(l) for l in action.precondition if not is_negative(l)})
         adds = sorted({atom_of(e.literal) for e in action.effects if not is_negative(e.literal)})
         dels = {atom_of(e.literal) for e in action.effects if is_negative(e.literal) and not e.condition}
@@ -283,7 +311,8 @@ def triple_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int =
             if pre_a.size:
                 if version[pre_a].max() <= last[ai]:
                     continue
-                if time.monotonic() > deadline:
+                if time.monotonic() > stop:
+                    deadline.check(PHASE_MUTEX)
                     return None
                 last[ai] = clock
                 c2 = land(R[pre_a], axis=0)  # pairs x, y that may hold with each precondition atom
@@ -313,7 +342,8 @@ def triple_reachable(task: GroundTask, time_limit: float = 5.0, max_atoms: int =
     return R
 
 
-def triple_mutexes(triple: np.ndarray, pair: np.ndarray) -> dict[int, tuple[int, dict[int, int]]]:
+def triple_mutexes(triple: np.ndarray, pair: np.ndarray,
+                   deadline: Deadline = NO_DEADLINE) -> dict[int, tuple[int, dict[int, int]]]:
     """The triples of atoms that can never hold together although each pair of them can:
     `triple` from `triple_reachable`, `pair` the pairs that may hold together.
 
@@ -322,6 +352,7 @@ def triple_mutexes(triple: np.ndarray, pair: np.ndarray) -> dict[int, tuple[int,
     n = pair.shape[0]
     found: dict[int, tuple[int, dict[int, int]]] = {}
     for p in range(n):
+        deadline.check(PHASE_MUTEX)
         if not pair[p, p]:
             continue
         # q, r with p, q, r pairwise possible but not together

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from affpddl.model import model as m
 from affpddl.planner.ground import ground
+from affpddl.planner.limits import Deadline
 from affpddl.planner.regression import Regression, RegressionResult, SearchLimit, SearchStats, Step
 from affpddl.planner.task import GroundTask, atom_of, is_negative
 
@@ -40,15 +41,20 @@ class PlanResult:
 
 
 def plan_task(domain: m.Domain, problem: m.Problem, *, timeout: float | None = None,
-              max_expansions: int | None = None) -> PlanResult:
-    task = ground(domain, problem)
+              max_expansions: int | None = None, deadline: Deadline | None = None) -> PlanResult:
+    """Plan; `timeout` (seconds) counts from here, or `deadline` (a `Deadline` made earlier, to count
+    the reading of the files too), and covers grounding, the precomputation of the guidance and the
+    search: when it is reached, or `max_expansions`, `SearchLimit` is raised."""
+    if deadline is None:
+        deadline = Deadline(timeout)
+    task = ground(domain, problem, deadline=deadline)
     if not task.goals:
         return PlanResult(task, None, SearchStats(), reason=_false_goal_reason(problem, task))
-    search = Regression(task)
+    search = Regression(task, deadline=deadline)
     unreachable = _unreachable_goals(task, search)
     if unreachable:
         return PlanResult(task, None, SearchStats(), reason=unreachable)
-    result: RegressionResult = search.search(task.goals, timeout=timeout, max_expansions=max_expansions)
+    result: RegressionResult = search.search(task.goals, max_expansions=max_expansions, deadline=deadline)
     if result.plan is None:
         return PlanResult(task, None, result.stats, reason=result.reason)
     simulate_steps(task, result.plan)

@@ -28,6 +28,10 @@ The search is greedy best-first with two queues in alternation as in LAMA
 (every successor; successors by preferred actions, those of the subgoal's
 relaxed plan, favoured after progress).  Ties are broken by insertion order,
 so results are deterministic.
+
+A `deadline` (affpddl.planner.limits) given to the constructor is checked while
+the guidance is computed, and the one given to `search` (or its `timeout`) at
+every expansion: `SearchLimit` when the time is up.
 """
 
 from __future__ import annotations
@@ -41,25 +45,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from affpddl.planner.heuristics import INF, pair_reachable, supporter_closures, triple_mutexes, triple_reachable
+from affpddl.planner.limits import NO_DEADLINE, Deadline, SearchLimit, SearchStats  # noqa: F401 (re-exported)
 from affpddl.planner.task import GroundAction, GroundEffect, GroundTask, atom_of, is_negative
-
-
-class SearchLimit(Exception):
-    """The time or expansion limit ended the search before an answer."""
-
-    def __init__(self, reason: str, stats: "SearchStats") -> None:
-        super().__init__(reason)
-        self.reason = reason
-        self.stats = stats
-
-
-@dataclass
-class SearchStats:
-    expanded: int = 0
-    generated: int = 0
-    pruned_mutex: int = 0
-    pruned_duplicate: int = 0
-    seconds: float = 0.0
 
 
 @dataclass
@@ -78,6 +65,9 @@ class RegressionResult:
     stats: SearchStats
     reason: str = ""
     initial_subgoal: frozenset[int] = field(default_factory=frozenset)
+
+
+PREPARING = "while preparing the search (mutexes and relaxed plans)"
 
 
 def bits_of(x: int) -> list[int]:
@@ -136,8 +126,10 @@ class Regression:
     def __init__(self, task: GroundTask, *, use_mutexes: bool = True, unit_costs: bool = True,
                  preferred: bool = True, boost: int = 1000, use_triples: bool = True,
                  triple_atoms: int = 300, triple_seconds: float = 5.0, heuristic: str = "ff",
-                 lifo: bool = False, novelty: bool = False) -> None:
+                 lifo: bool = False, novelty: bool = False, deadline: Deadline = NO_DEADLINE) -> None:
         self.task = task
+        self.deadline = deadline
+        check = deadline.check
         self.preferred = preferred
         self.boost = boost
         self.heuristic = heuristic
@@ -148,7 +140,8 @@ class Regression:
         # through and what the heuristics read; the plan's steps name the task's own actions.
         self.actions = [simplify_effects(a) for a in task.actions]
         task = dataclasses.replace(task, actions=self.actions)
-        costs, _, closure, rank = supporter_closures(task, unit_costs)
+        check(PREPARING)
+        costs, _, closure, rank = supporter_closures(task, unit_costs, deadline)
         self.h_costs = costs
         self.closure = closure
         self.costs = costs  # h_add of each literal (INF: unreachable even ignoring deletes)
@@ -162,16 +155,18 @@ class Regression:
         # find unreachable are unreachable literals.
         mutex = [1 << (l ^ 1) for l in range(n_lits)]
         self.triples = None  # h^3: for a positive literal, the literals it forms a mutex triple with
-        reach = pair_reachable(task) if use_mutexes else None
+        reach = pair_reachable(task, deadline=deadline) if use_mutexes else None
         if reach is not None:
-            triple = triple_reachable(task, triple_seconds, triple_atoms) if use_triples else None
+            triple = triple_reachable(task, triple_seconds, triple_atoms, deadline) if use_triples else None
             if triple is not None:
                 idx = np.arange(len(task.atoms))
                 reach &= triple[idx[:, None], idx[None, :], idx[None, :]]
-                self.triples = triple_mutexes(triple, reach) or None
+                self.triples = triple_mutexes(triple, reach, deadline) or None
             reachable = reach.diagonal()
             self.unreachable |= mask_of(2 * int(a) for a in np.nonzero(~reachable)[0])
-            for atom in np.nonzero(reachable)[0]:
+            for k, atom in enumerate(np.nonzero(reachable)[0]):
+                if not k & 63:
+                    check(PREPARING)
                 row = np.nonzero(~reach[atom] & reachable)[0]
                 if len(row):
                     mutex[2 * int(atom)] |= mask_of(int(q) * 2 for q in row)
@@ -190,6 +185,8 @@ class Regression:
         self.pre_closure = [0] * n  # the relaxed plan of the precondition
         usable = [True] * n
         for ai, action in enumerate(actions):
+            if not ai & 255:
+                check(PREPARING)
             pm = 0
             pc = 0
             for lit in action.precondition:
@@ -213,6 +210,8 @@ class Regression:
         # achievers[lit]: the actions with an effect making lit true, each once, in task order.
         achievers: dict[int, list[int]] = {}
         for ai, action in enumerate(actions):
+            if not ai & 1023:
+                check(PREPARING)
             if not usable[ai]:
                 continue
             for effect in action.effects:
@@ -229,6 +228,8 @@ class Regression:
         self.cond_achievers: list[list[int]] = [[] for _ in range(n_lits)]
         excluded = [0] * n_lits
         for lit in range(n_lits):
+            if not lit & 255:
+                check(PREPARING)
             for ai in self.achievers[lit]:
                 if self.simple[ai]:
                     if self.eff[ai] >> lit & 1:
@@ -236,6 +237,8 @@ class Regression:
                 else:
                     self.cond_achievers[lit].append(ai)
         for ai in range(n):
+            if not ai & 255:
+                check(PREPARING)
             if not self.simple[ai] or not usable[ai]:
                 continue
             bit = 1 << ai
@@ -352,10 +355,15 @@ class Regression:
 
     # ------------------------------------------------------------ search --
     def search(self, goals: tuple[tuple[int, ...], ...], *, timeout: float | None = None,
-               max_expansions: int | None = None) -> RegressionResult:
+               max_expansions: int | None = None, deadline: Deadline | None = None) -> RegressionResult:
+        """Search from `goals`; the time limit is `deadline` (shared with the phases before the search)
+        or else `timeout` seconds from now."""
         stats = SearchStats()
         start = time.monotonic()
-        deadline = start + timeout if timeout else None
+        if deadline is None:
+            deadline = Deadline(timeout)
+        timeout = deadline.seconds
+        deadline = deadline.end
         counter = itertools.count(0, -1) if self.lifo else itertools.count()
         # Nodes are tuples (subgoal, parent node, action index, achieved literals or None).
         # The open lists, taken in turn by priority: every successor by h; the successors by
@@ -458,11 +466,11 @@ class Regression:
             if triples is not None and node[1] is not None and self._in_triple(S, S & ~node[1][0]):
                 stats.pruned_mutex += 1
                 continue
-            stats.expanded += 1
-            if max_expansions is not None and stats.expanded > max_expansions:
+            if max_expansions is not None and stats.expanded >= max_expansions:
                 stats.seconds = time.monotonic() - start
                 raise SearchLimit(f"the expansion limit ({max_expansions}) was reached", stats)
-            if deadline is not None and stats.expanded % 32 == 0 and time.monotonic() > deadline:
+            stats.expanded += 1
+            if deadline is not None and time.monotonic() > deadline:
                 stats.seconds = time.monotonic() - start
                 raise SearchLimit(f"the time limit ({timeout:g} s) was reached", stats)
 
@@ -520,6 +528,9 @@ class Regression:
                     if ai in tried:
                         continue
                     tried.add(ai)
+                    if deadline is not None and not len(tried) & 63 and time.monotonic() > deadline:
+                        stats.seconds = time.monotonic() - start
+                        raise SearchLimit(f"the time limit ({timeout:g} s) was reached", stats)
                     if subgoal is None:
                         subgoal = frozenset(lits)
                     for before, achieved in self.regress(subgoal, actions[ai]):

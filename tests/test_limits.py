@@ -1,0 +1,208 @@
+"""`--timeout` is honoured in every phase of planning, and `--max-expansions` in the search.
+
+Each timed test writes a task that is small to read but long to plan in one phase: grounding (an
+action whose parameters no static atom constrains: trucks x locations^2 instances), the mutex
+computation (h^2 on a long line of cells: its pairs spread one cell per round), the regression
+search (pigeonhole: n + 1 pigeons, n holes; unsolvable, and only exhaustion shows it).  `affpddl plan
+--timeout 1` must exit 3 within 1.5 s of the in-process call (1 s and 10 %, with room for a loaded
+2-core machine), not before 1 s, naming the phase it interrupted; and the test shows, by measuring
+a smaller version or the phase itself, that the work would have gone on far longer.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from affpddl import exitcodes
+from affpddl.cli import main
+from affpddl.frontend import load
+from affpddl.planner import heuristics
+from affpddl.planner.ground import ground
+from affpddl.planner.limits import Deadline, SearchLimit
+from affpddl.planner.plan import plan_task
+
+import affpddl.planner.output  # noqa: F401  (imported by `plan`; imported here so that no import is timed)
+
+LIMIT = 1.0
+ALLOWED = 1.5  # 1 s + 10 %, and room for a loaded machine
+
+
+# ------------------------------------------------------------------------------------- tasks --
+
+def drive_task(trucks: int, locations: int) -> tuple[str, str]:
+    """Trucks that drive between any two locations: trucks x locations^2 ground actions."""
+    domain = """(define (domain drive)
+  (:requirements :strips :typing)
+  (:types truck location)
+  (:predicates (at ?t - truck ?l - location) (visited ?l - location))
+  (:action drive
+    :parameters (?t - truck ?from ?to - location)
+    :precondition (at ?t ?from)
+    :effect (and (at ?t ?to) (visited ?to) (not (at ?t ?from)))))
+"""
+    ts = " ".join(f"t{i}" for i in range(trucks))
+    ls = " ".join(f"l{i}" for i in range(locations))
+    init = " ".join(f"(at t{i} l0)" for i in range(trucks))
+    goal = " ".join(f"(visited l{i})" for i in range(locations))
+    problem = (f"(define (problem drive-{trucks}-{locations}) (:domain drive)\n"
+               f"  (:objects {ts} - truck {ls} - location)\n  (:init {init})\n  (:goal (and {goal})))\n")
+    return domain, problem
+
+
+def line_task(cells: int) -> tuple[str, str]:
+    """A robot on a line of cells that must visit the last one."""
+    domain = """(define (domain line)
+  (:requirements :strips :typing)
+  (:types cell)
+  (:predicates (at-robot ?c - cell) (visited ?c - cell) (next ?a ?b - cell))
+  (:action move
+    :parameters (?from ?to - cell)
+    :precondition (and (at-robot ?from) (next ?from ?to))
+    :effect (and (at-robot ?to) (visited ?to) (not (at-robot ?from)))))
+"""
+    cs = " ".join(f"c{i}" for i in range(cells))
+    links = " ".join(f"(next c{i} c{i + 1}) (next c{i + 1} c{i})" for i in range(cells - 1))
+    problem = (f"(define (problem line-{cells}) (:domain line)\n  (:objects {cs} - cell)\n"
+               f"  (:init (at-robot c0) {links})\n  (:goal (visited c{cells - 1})))\n")
+    return domain, problem
+
+
+def pigeon_task(holes: int) -> tuple[str, str]:
+    """holes + 1 pigeons to place, one per hole: unsolvable."""
+    domain = """(define (domain pigeonhole)
+  (:requirements :strips :typing)
+  (:types pigeon hole)
+  (:predicates (free ?h - hole) (unplaced ?p - pigeon) (placed ?p - pigeon))
+  (:action put
+    :parameters (?p - pigeon ?h - hole)
+    :precondition (and (free ?h) (unplaced ?p))
+    :effect (and (placed ?p) (not (free ?h)) (not (unplaced ?p)))))
+"""
+    ps = " ".join(f"p{i}" for i in range(holes + 1))
+    hs = " ".join(f"h{i}" for i in range(holes))
+    init = " ".join(f"(free h{i})" for i in range(holes)) + " " + " ".join(f"(unplaced p{i})" for i in range(holes + 1))
+    goal = " ".join(f"(placed p{i})" for i in range(holes + 1))
+    problem = (f"(define (problem pigeons-{holes}) (:domain pigeonhole)\n  (:objects {ps} - pigeon {hs} - hole)\n"
+               f"  (:init {init})\n  (:goal (and {goal})))\n")
+    return domain, problem
+
+
+@pytest.fixture
+def write(tmp_path):
+    def write(task: tuple[str, str], name: str) -> tuple[str, str]:
+        d, p = tmp_path / f"{name}-domain.pddl", tmp_path / f"{name}.pddl"
+        d.write_text(task[0], encoding="utf-8")
+        p.write_text(task[1], encoding="utf-8")
+        return str(d), str(p)
+
+    return write
+
+
+def timed_plan(*args: str):
+    """`affpddl plan ARGS` in-process, and its wall time."""
+    start = time.perf_counter()
+    result = CliRunner().invoke(main, ["plan", *args])
+    return result, time.perf_counter() - start
+
+
+def assert_stopped_by_the_timeout(result, seconds: float, phase: str) -> None:
+    assert result.exit_code == exitcodes.LIMIT, result.output
+    assert "Traceback" not in result.output
+    assert f"affpddl: no plan yet: the time limit ({LIMIT:g} s) was reached {phase}" in result.stderr, result.stderr
+    assert LIMIT <= seconds <= ALLOWED, f"--timeout {LIMIT:g} ended the command after {seconds:.2f} s"
+
+
+# ------------------------------------------------------------------------------------- tests --
+
+def test_timeout_is_honoured_while_grounding(write):
+    trucks, locations = 16, 150
+    files = write(drive_task(trucks, locations), "drive")
+    result, seconds = timed_plan(*files, "--timeout", str(LIMIT))
+    assert_stopped_by_the_timeout(result, seconds, "while grounding the task")
+
+    # Without the limit: grounding alone takes far longer.  It is at least linear in the number of
+    # instances, so a small version (1 truck, 40 locations) measures a lower bound.
+    small = load(*write(drive_task(1, 40), "drive-small"))
+    start = time.perf_counter()
+    task = ground(small.domain, small.problem)
+    per_instance = (time.perf_counter() - start) / len(task.actions)
+    assert len(task.actions) == 40 * 40  # (drive t0 l0 l0) too: nothing says ?from and ?to differ
+    estimate = per_instance * trucks * locations ** 2
+    assert estimate > 3 * LIMIT, f"grounding would take only about {estimate:.1f} s: make the task larger"
+
+
+def test_timeout_is_honoured_while_computing_the_mutexes(write):
+    files = write(line_task(800), "line")
+    loaded = load(*files)
+    start = time.perf_counter()
+    task = ground(loaded.domain, loaded.problem)
+    assert time.perf_counter() - start < 0.5 * LIMIT  # the time goes to the mutexes, not to grounding
+
+    result, seconds = timed_plan(*files, "--timeout", str(LIMIT))
+    assert_stopped_by_the_timeout(result, seconds, "while computing the mutexes")
+
+    # Without the limit, h^2 alone runs for more than 2 s (then gives up at its own 5 s budget).
+    assert heuristics.pair_reachable(task, time_limit=2.0) is None
+
+
+def test_timeout_is_honoured_in_the_search(write):
+    # The search proves pigeonhole unsolvable only by exhausting it; count that on small sizes.
+    counts = []
+    for holes in (6, 7):
+        small = load(*write(pigeon_task(holes), f"pigeons-{holes}"))
+        answer = plan_task(small.domain, small.problem)
+        assert not answer.found
+        counts.append(answer.stats.expanded)
+    growth = counts[1] / counts[0]
+    assert growth > 3
+
+    holes = 14
+    result, seconds = timed_plan(*write(pigeon_task(holes), "pigeons"), "--timeout", str(LIMIT))
+    assert_stopped_by_the_timeout(result, seconds, "after")
+    expanded = int(result.stderr.split(" after ")[1].split()[0])
+    assert expanded > 1000
+    needed = counts[1] * growth ** (holes - 7)  # subgoals to exhaust the search, at least
+    assert needed / (expanded / LIMIT) > 60 * LIMIT, "the search would not take far longer than the limit"
+
+
+def test_max_expansions_ends_the_search_after_exactly_that_many(write):
+    files = write(pigeon_task(14), "pigeons")
+    start = time.perf_counter()
+    result = CliRunner().invoke(main, ["plan", *files, "--max-expansions", "500"])
+    assert time.perf_counter() - start < 5
+    assert result.exit_code == exitcodes.LIMIT, result.output
+    assert result.stderr.strip() == "affpddl: no plan yet: the expansion limit (500) was reached after 500 expansions"
+
+    task = load(*files)
+    with pytest.raises(SearchLimit) as caught:
+        plan_task(task.domain, task.problem, max_expansions=500)
+    assert caught.value.stats.expanded == 500
+
+
+def test_max_expansions_above_what_a_plan_needs_changes_nothing():
+    root = Path(__file__).resolve().parents[1]
+    files = [str(root / "domains" / "blocks.pddl"), str(root / "problems" / "sussman.pddl")]
+    free = CliRunner().invoke(main, ["plan", *files, "--format", "plan"])
+    limited = CliRunner().invoke(main, ["plan", *files, "--format", "plan", "--max-expansions", "1000",
+                                        "--timeout", "60"])
+    assert free.exit_code == limited.exit_code == 0
+    assert limited.stdout == free.stdout
+
+
+def test_a_deadline_is_shared_by_the_phases(write):
+    """One Deadline handed to grounding counts from when it was made, not from when grounding starts."""
+    task = load(*write(drive_task(8, 150), "drive"))
+    deadline = Deadline(0.3)
+    time.sleep(0.2)
+    start = time.perf_counter()
+    with pytest.raises(SearchLimit) as caught:
+        ground(task.domain, task.problem, deadline=deadline)
+    assert time.perf_counter() - start < 0.1 + 0.15
+    assert "the time limit (0.3 s) was reached while grounding the task" == caught.value.reason
+    assert Deadline(None).remaining() is None and not Deadline(None).expired()
+    with pytest.raises(SearchLimit):
+        plan_task(task.domain, task.problem, deadline=Deadline(0.05))
