@@ -4,6 +4,7 @@
     prototype(robot, targets, contact=...)      -> Prototype   Δl, width, directions, the hardest target, reasons
     judge(descriptor, proto, rigid=..., mesh=)  -> Verdict     accepted?, reasons, the ways to hold it (Use)
     grasp_poses(descriptor, mesh, use, pose)    -> [Grasp]     T_tool_in_gripper, grasp point, lever, pick pose
+                                                               (end-on or side, as the Use's hold)
     tip_frame(grasp)                            -> 4x4         the contact-point frame in gripper_link coordinates
 
 Conventions (fixed with the lead; every 4x4 is a homogeneous transform, metres):
@@ -12,17 +13,28 @@ Conventions (fixed with the lead; every 4x4 is a homogeneous transform, metres):
   ``gripper_link`` along the gripper's +x, the approach axis.
 * **Engage target.** A world frame at the contact point whose x axis is the direction in which the end effector
   must push there (push: the motion direction; pull: toward the robot). Rotation about that x is free.
-* **Tool.** A link attached along the gripper's +x: held end-on, its axis along gripper +x, the grasp point (a
-  point on the tool's axis) at gripper_link's origin, the contact end forward, roll about the axis free. The part
-  behind the grasp point must stay ``palm_margin`` = 7 mm clear of the palm, whose face is ``palm`` = 0.032 m behind
-  gripper_link: at most 0.025 m of tool behind the grasp. The cross-section under the finger pads (x from -0.030
-  to +0.032 m about gripper_link) must fit the 0.10 m opening along the finger (y) axis.
+* **Tool.** A link held one of two ways (``Use.hold`` / ``Grasp.hold``), the grasp point a point on the tool's
+  axis, the contact end forward, roll about the axis free:
+  - *end-on*: the axis along gripper +x, the grasp point at gripper_link's origin; the part behind it must stay
+    ``palm_margin`` = 7 mm clear of the palm, whose face is ``palm`` = 0.032 m behind gripper_link: at most
+    0.025 m of tool behind the grasp. The cross-section under the finger pads (x from -0.030 to +0.032 m about
+    gripper_link) must fit the 0.10 m opening along the finger (y) axis.
+  - *side* (the power grasp of a stick): the axis (grasp -> contact) along gripper +z, across the approach axis x
+    and the finger axis y; the grasp point at gripper_link + ``depth``·x, depth in [0, ``side_depth`` = 0.025 m]
+    (0 where it can be: toward the fingertips when the palm or a table asks for it). Anywhere along the tool
+    where the slab under the pads (±0.014 m along the axis) fits the opening about the axis and, within the
+    palm's height (±0.048 m along the axis), the tool reaches at most 0.025 m + depth from its axis toward the
+    palm. The rest of the tool behind the grasp may be any length. (The hold with the axis along -z is this one
+    turned by π about x, which the wrist's continuous roll joint makes the same.)
 * **Prototype link.** Δl (``length``) is added beyond the tip, so a tool must offer a *lever* (grasp point →
   contact point, measured along the tool axis) of at least ``tip_offset + Δl`` (``Prototype.lever``).
   For a push (``contact`` "flat-end" / "sharp-end") the approach axis is the target's +x; for a pull
   ("hook") it is the target's -x: the tool reaches past the contact and its hook pulls back toward the robot.
   The virtual link is realised as IK of gripper_link on the target shifted back by ``tip_offset + Δl`` along the
   approach axis (the same as an extra frame Δl beyond the tip: the real arm's kinematics, limits and collisions).
+  A side hold puts the wrist beside the tool instead of behind it, so it needs a longer lever to reach as far:
+  ``Prototype.side_lever`` (the same loop with gripper z along the approach axis), and judge asks side holds for
+  ``side_need`` = max(lever, side_lever).
 * **Tool frame.** The frame the tool's mesh (and its ToolDescriptor) is expressed in. ``tool_pose`` is that
   frame's world pose. ``Grasp.T_tool_in_gripper`` is the tool frame in gripper_link coordinates:
 
@@ -42,14 +54,22 @@ lines 3-10 rank the targets by the bare gripper's collision-free IK error; lines
 is not part of Δ (as in the thesis, Δ = (Δl, w, 0)): a pull's link runs straight to the contact, through the
 target (which `exclude` leaves out).
 
-Measured consequences (Fetch, torso 0.2, the channel scene of problems/push-screwdriver.pddl):
+Measured consequences (Fetch, torso 0.2, the channel scene of tests/scenes/channel.pddl):
 
 * A horizontal gripper at the can's centre height (0.811 m) over the 0.75 m table is collision-free almost
   nowhere (1 of 30 random IK starts near gripper_link x = 0.8; none from 0.84 to 1.10): the upper arm and elbow
   meet the table. At 0.84 m it is free from x ≈ 0.64 to 0.96, and rolled 90° (palm 0.0815 m across) up to
   x ≈ 1.08, inside the 0.10 m channel. ``clear_length`` records what that costs.
 * A tool held end-on and lying fully on the table cannot be picked up: the palm reaches 0.041 m below the tool's
-  axis (into the table) unless the tool's rear end overhangs the table's edge.
+  axis (into the table) unless the tool's rear end overhangs the table's edge. A side grasp from above can (the
+  fingers close horizontally across it; a tool whose axis is less than 0.032 m above the table is held up to
+  0.025 m toward the fingertips so that the pads clear the table).
+* The side hold costs reach: at 0.84 m gripper_link reaches x ≈ 1.09 end-on, ≈ 0.79 with the tool across the
+  gripper and its x pointing down (0.73 turned sideways): ``side_lever`` ≈ lever + 0.29–0.34 m for the
+  prototypes of the tests (channel push at x = 1.247: 0.44 m against 0.15 m; pull at 1.30: 0.51 m against
+  0.18 m). The 0.25 m screwdriver therefore cannot push into the channel held across the gripper, and a tool
+  lying on the table that only a side grasp can pick must offer that lever; the furled umbrella (0.81 m to
+  its crook) does, held part way along (0.53 m).
 
 The IK solvers are cached per RobotModel (keyed by its geometry names and collision pairs): not thread-safe.
 """
@@ -90,13 +110,20 @@ class GripperSpec:
     pad_back: float = 0.030  # finger pads span x in [-pad_back, pad_front] about gripper_link
     pad_front: float = 0.032
     pad_height: float = 0.0283  # finger pad extent along z
+    pad_thickness: float = 0.014  # finger pad extent along y (outward from its contact face)
     width: float = 0.128  # palm extent along y (the prototype's starting width)
     height: float = 0.0815  # palm extent along z (the prototype's height, never changed)
+    side_depth: float = 0.025  # side grasp: how far toward the fingertips (+x) the tool's axis may sit
 
     @property
     def behind_max(self) -> float:
-        """How much tool may lie behind the grasp point."""
+        """How much tool may lie behind the grasp point (end-on), or toward the palm from the axis (side)."""
         return self.palm - self.palm_margin
+
+    @property
+    def side_reach_max(self) -> float:
+        """Side grasp: how far the tool may reach from its axis toward the palm, with the axis at its deepest."""
+        return self.behind_max + self.side_depth
 
 
 FETCH_GRIPPER = GripperSpec()
@@ -166,13 +193,24 @@ def _rx(a: float) -> np.ndarray:
     return T
 
 
+def _rz(a: float) -> np.ndarray:
+    T = np.eye(4)
+    c, s = math.cos(a), math.sin(a)
+    T[:2, :2] = [[c, -s], [s, c]]
+    return T
+
+
 _FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # Rz(pi): x -> -x
+# gripper_link of a side hold in the frame of its "tip" pose: the gripper's z along that frame's x (the approach
+# axis), its x along the frame's -z (for an engage target with z up: the approach axis x pointing down)
+_SIDE = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
 class _Solver:
     """Damped least squares for gripper_link on a private data copy of `robot`, with joint limits, either on a
-    full pose ('pose') or on position + approach axis ('axis': rotation about the axis free). Best effort: an
-    unreachable goal returns the closest configuration found (stagnation stops it)."""
+    full pose ('pose'), on position + approach axis ('axis': rotation about gripper x free) or on position + the
+    gripper's z axis ('zaxis': a side hold, rotation about z free). Best effort: an unreachable goal returns the
+    closest configuration found (stagnation stops it)."""
 
     def __init__(self, robot: RobotModel, exclude: Iterable[str] = (), seed: int = 0, w_rot: float = 3.0,
                  damping: float = 1e-2, stats: Stats | None = None) -> None:
@@ -239,8 +277,10 @@ class _Solver:
         st = self.stats
         st.ik_runs += 1
         p_goal, R_goal = goal.translation, goal.rotation
-        g0, g1, g2 = (float(x) for x in R_goal[:, 0])
-        axis = mode == "axis"
+        col = 2 if mode == "zaxis" else 0  # the constrained axis of gripper_link
+        perp = 0 if col == 2 else 2
+        g0, g1, g2 = (float(x) for x in R_goal[:, col])
+        axis = mode in ("axis", "zaxis")
         w, I6, bidx, blo, bhi = self.w_rot, self.I6, self.bidx, self.blo, self.bhi
         best_f, best = math.inf, (q, math.inf, math.inf)
         mark_f, mark_it = math.inf, 0  # the best f 10 iterations ago: < 2 % progress since ends the run
@@ -253,15 +293,15 @@ class _Solver:
             R = M.rotation
             ep = p_goal - M.translation
             if axis:
-                a0, a1, a2 = R[0, 0], R[1, 0], R[2, 0]
+                a0, a1, a2 = R[0, col], R[1, col], R[2, col]
                 c0, c1, c2 = a1 * g2 - a2 * g1, a2 * g0 - a0 * g2, a0 * g1 - a1 * g0  # a x a_goal
                 sn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
                 ang = math.atan2(sn, a0 * g0 + a1 * g1 + a2 * g2)
                 if sn > 1e-12:
                     k_ = ang / sn
                     e[3], e[4], e[5] = c0 * k_, c1 * k_, c2 * k_
-                else:  # aligned (nothing to do) or opposite (turn about z)
-                    e[3:] = 0.0 if ang < 1.0 else R[:, 2] * ang
+                else:  # aligned (nothing to do) or opposite (turn about a perpendicular axis)
+                    e[3:] = 0.0 if ang < 1.0 else R[:, perp] * ang
             else:
                 e[3:] = R @ log3(R.T @ R_goal)
                 ang = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
@@ -277,9 +317,9 @@ class _Solver:
                     break
                 mark_f, mark_it = best_f, it
             J = getJ(m, d, fid, LWA)
-            if axis:  # rotation about the current approach axis is free: project it out
+            if axis:  # rotation about the current constrained axis is free: project it out
                 Jr = J[3:]
-                a = R[:, 0]
+                a = R[:, col]
                 Jr -= a[:, None] * (a @ Jr)
             J[3:] *= w
             e[3:] *= w
@@ -477,6 +517,11 @@ class Prototype:
     gripper: GripperSpec
     rigid: bool = True  # annotated, not imagined (thesis: "Other Properties")
     stats: Stats = field(default_factory=Stats, compare=False)
+    # the side hold (tool across the gripper, its axis along gripper z): the shortest grasp -> contact distance
+    # with which gripper_link, turned so, reaches the hardest target collision-free (>= lever; inf: it does
+    # not; None: not computed, judge then uses `lever`)
+    side_lever: float | None = None
+    side_q: np.ndarray | None = None  # the arm configuration found for it
 
     @property
     def needed(self) -> float:
@@ -487,6 +532,11 @@ class Prototype:
     def lever(self) -> float:
         """The shortest grasp -> contact distance (along the tool axis) a tool must offer."""
         return self.tip_offset + self.needed if self.directions[0] > 0 else self.tip_offset
+
+    @property
+    def side_need(self) -> float:
+        """The shortest lever a side hold must offer: max(lever, side_lever)."""
+        return self.lever if self.side_lever is None else max(self.lever, self.side_lever)
 
     def explain(self) -> str:
         return "\n".join(self.reasons)
@@ -502,7 +552,7 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
               gamma: float = 0.25, tol: float = 1e-3, rot_tol: float = 2e-3, clearance: float = 0.002,
               rolls: int = 4, starts: int = 6, max_iter: int = 200, arm_clearance: bool = True,
               clear_step: float = 0.02, clear_tol: float = 0.005, max_length: float = 1.5,
-              tip_frame: str = "gripper_tip_link", seed: int = 0) -> Prototype:
+              tip_frame: str = "gripper_tip_link", seed: int = 0, side: bool = True) -> Prototype:
     """Algorithm 1: the minimal augmentation Δ = (Δl, w, 0) of the end effector that reaches the hardest target.
 
     targets: engage targets (4x4 world frames; see the module's conventions). contact: "flat-end" / "sharp-end"
@@ -528,6 +578,11 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
        upper arm meets the table for most horizontal reaches). Without it the width loop cannot converge, and
        the result says so.
     4. Lines 20-27: w ← w - γ·(IK error + collision depth of the link) until err ≤ tol, from the gripper's width.
+    5. Extension (`side`): the same length loop and arm clearance for a *side hold* — gripper_link at the
+       hardest target shifted back by L along the approach axis, its z (not its x) along that axis, rotation
+       about it free — from the end-on lever up: ``side_lever``. The wrist then stands beside the tool instead
+       of behind it, so the side hold needs a longer lever (Fetch, torso 0.2, at 0.84 m: gripper_link reaches
+       x ≈ 1.09 end-on but ≈ 0.79 turned so, 0.30 m less). judge asks side holds for ``side_need``.
 
     Iterations are guarded by `max_iter`; a loop that does not converge leaves converged=False and a reason.
     """
@@ -583,7 +638,7 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
                        f"{_fmt(pf)}): no augmentation needed")
         return Prototype(0.0, w0, h0, (0, 0, 0), contact, far, tuple(reasons), True, 0.0, t0, link, 0.0,
                          sols[kf], tuple(errors), tuple(True for _ in tips), spec, True,
-                         replace(stats, seconds=time.perf_counter() - t_start))
+                         replace(stats, seconds=time.perf_counter() - t_start), None, None)
     how = "only in collision" if blocked[kf] and err_max <= tol else f"misses it by {err_max:.3f} m"
     reasons.append(f"hardest target: {kf} at {_fmt(pf)} — the bare gripper {how}")
 
@@ -715,6 +770,19 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
     else:
         reasons.append(f"width ≤ {w:.3f} m (the gripper's): nothing near the link")
 
+    # ---- extension: the side hold's lever
+    side_lever, side_q = None, None
+    if side and len_ok:
+        side_lever, side_q, why = _side_reach(sv, tips[kf], t0 + dl_final, q_free if q_free is not None else q,
+                                              tol=tol, rot_tol=rot_tol, gamma=gamma, max_iter=max_iter,
+                                              max_lever=t0 + max_length, clear_step=clear_step,
+                                              clear_tol=clear_tol, starts=starts, arm_clearance=arm_clearance,
+                                              stats=stats)
+        reasons.append(why)
+    elif side:
+        side_lever = math.inf
+        reasons.append("side hold: not computed (the end-on length did not converge)")
+
     # ---- the other targets with this prototype (the thesis hopes the easier ones follow)
     reached = []
     for k in range(len(tips)):
@@ -734,27 +802,124 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
                            f"(only the hardest one is aimed at)")
     return Prototype(float(length), float(w), h0, (d_l, d_w, 0), contact, far, tuple(reasons), converged,
                      float(clear), t0, link, float(roll), q_free, tuple(float(e) for e in errors), tuple(reached),
-                     spec, True, replace(stats, seconds=time.perf_counter() - t_start))
+                     spec, True, replace(stats, seconds=time.perf_counter() - t_start),
+                     None if side_lever is None else float(side_lever), side_q)
+
+
+_SIDE_ANGLES = (0.0, math.pi / 4, -math.pi / 4, math.pi / 2, -math.pi / 2, 3 * math.pi / 4, -3 * math.pi / 4, math.pi)
+
+
+def _side_reach(sv: _Solver, tip: np.ndarray, L0: float, q0: np.ndarray, *, tol: float, rot_tol: float,
+                gamma: float, max_iter: int, max_lever: float, clear_step: float, clear_tol: float, starts: int,
+                arm_clearance: bool, stats: Stats) -> tuple[float, np.ndarray | None, str]:
+    """The side hold's lever at the hardest target (`tip`: the engage target with x along the approach axis):
+    Algorithm 1's length loop from L0 (the end-on lever) with the gripper's z along the approach axis, then its
+    arm-clearance extension over rotations about that axis. (lever or inf, configuration, reason)."""
+
+    def goal_T(L: float, a: float = 0.0) -> np.ndarray:
+        return tip @ _tx(-L) @ _SIDE @ _rz(a)
+
+    L, q, it, warm, grew, err = L0, q0, 0, False, 0, math.inf
+    while True:
+        g = _se3(goal_T(L))
+        prev = err
+        lb = sv.screen(g)
+        if lb > tol:
+            stats.screened += 1
+            err = lb
+        else:
+            seeds = [q] if warm else sv.seeds(q, 2, starts)
+            q, pe, re = sv.best_of(g, seeds, "zaxis", tol=tol * 0.1, rot_tol=rot_tol * 0.5)
+            err = 0.0 if (pe < tol / 2 and re < rot_tol / 2) else pe + ROT_SCALE * re
+            warm = True
+        if err <= tol / 2:
+            break
+        grew = grew + 1 if err > prev + 1e-6 else 0
+        if it >= max_iter or L > max_lever or grew >= 5:
+            return math.inf, None, (f"side hold: the lever did not converge (L = {L:.3f} m, error {err:.4f} m): "
+                                    f"no side hold reaches the hardest target")
+        L += gamma * err
+        it += 1
+    L_reach = L
+
+    def free_at(L_: float, hint):
+        G0 = goal_T(L_)
+        sv.stats.fk += 1
+        pin.forwardKinematics(sv.m, sv.d, q)
+        xq = pin.updateFramePlacement(sv.m, sv.d, sv.fid).rotation[:, 0]
+        a_q = math.atan2(float(xq @ G0[:3, 1]), float(xq @ G0[:3, 0]))  # q's own rotation about the axis first
+        seeds = ([hint] if hint is not None else []) + [q] + sv.seeds(None, 0, 2)
+        best, pairs = math.inf, []
+        for a in (a_q,) + _SIDE_ANGLES:
+            qf, e, pp, _ = sv.free_ik(G0 @ _rz(a), seeds, (0.0,), tol, rot_tol)
+            if qf is not None:
+                return qf, 0.0, [], a
+            best, pairs = min(best, e), pairs or pp
+        return None, best, pairs, 0.0
+
+    q_free, e_ik, pairs, _ = free_at(L, None)
+    extra = f"{L - L0:+.2f} m on the end-on lever {L0:.2f} m" + (
+        ": the wrist stands beside the tool, not behind it" if L > L0 + 1e-3 else "")
+    if q_free is not None:
+        return L, q_free, f"side hold (tool across the gripper): lever ≥ {L:.2f} m ({extra}; {it} iterations)"
+    if not (arm_clearance and e_ik <= tol):
+        why = f"collides: {', '.join(pairs[:3])}" if e_ik <= tol else f"misses the target by {e_ik:.3f} m"
+        return math.inf, None, f"side hold: no collision-free arm configuration at lever {L:.2f} m (the arm {why})"
+    lo_, hi_, q_hi, out = L, None, None, 0
+    while lo_ + clear_step <= max_lever:
+        cand = lo_ + clear_step
+        qc, ec, _, _ = free_at(cand, q_hi)
+        if qc is not None:
+            hi_, q_hi = cand, qc
+            break
+        out = out + 1 if ec > tol else 0
+        if out >= 2:
+            break
+        lo_ = cand
+    if hi_ is None:
+        return math.inf, None, (f"side hold: the arm collides ({', '.join(pairs[:3])}) at every lever from "
+                                f"{L:.2f} m to {lo_:.2f} m")
+    while hi_ - lo_ > clear_tol:
+        mid = (lo_ + hi_) / 2
+        qc, _, _, _ = free_at(mid, q_hi)
+        if qc is not None:
+            hi_, q_hi = mid, qc
+        else:
+            lo_ = mid
+    extra = f"{hi_ - L0:+.2f} m on the end-on lever {L0:.2f} m"
+    return hi_, q_hi, (f"side hold (tool across the gripper): lever ≥ {hi_:.2f} m ({extra}; reached at "
+                       f"{L_reach:.2f} m, raised to keep the arm clear of {', '.join(pairs[:3])})")
 
 
 # ==================================================================================================== judging
 @dataclass(frozen=True)
 class Use:
-    """One way to hold a tool for the prototype's contact (tool-frame coordinates, metres)."""
+    """One way to hold a tool for the prototype's contact (tool-frame coordinates, metres).
+
+    hold "end-on": the tool's axis along the gripper's +x (it extends straight out of the fingers), the grasp
+    point within ``behind_max`` of the rear end. hold "side": the tool across the gripper, its axis along the
+    gripper's +z (grasp -> contact), the grasp point anywhere on the segment, the rest of the tool behind it any
+    length."""
 
     contact: str  # "flat-end", "sharp-end", "hook"
     sign: int  # the end of the descriptor's axis the contact is at (+1 / -1)
     region: Region  # the descriptor's contact region (an end face or a hook part)
     point: tuple[float, float, float]  # the contact point
     direction: tuple[float, float, float]  # the direction the contact pushes (end: face normal; hook: -axis)
-    axis: tuple[float, float, float]  # unit tool axis from the grasp toward the contact end (gripper +x)
-    # the grasp region: the segment of the axis the grasp point may take, from the rear end's face (longest
-    # lever) to at most behind_max (0.025 m) ahead of it, and no further than the prototype's lever allows
+    axis: tuple[float, float, float]  # unit tool axis from the grasp toward the contact end (end-on: gripper +x)
+    # the grasp region: the segment of the axis the grasp point may take, (longest lever, shortest lever). End-on:
+    # from the rear end's face to at most behind_max (0.025 m) ahead of it, and no further than the prototype's
+    # lever allows; side: every point where the section fits the fingers and clears the palm and the lever is at
+    # least the prototype's side_need
     grasp_segment: tuple[tuple[float, float, float], tuple[float, float, float]]
     levers: tuple[float, float]  # (longest, shortest) lever over the grasp segment
-    across: float  # the tool's diameter about its axis between the fingertips and the contact
-    grip: float  # the tool's extent under the finger pads along its thinnest direction (the fingers close on it)
+    across: float  # the tool's diameter about its axis between the fingertips and the contact (longest lever)
+    # the tool's extent under the finger pads along the finger axis: end-on, along the section's thinnest
+    # direction; side, the opening the fingers need about the axis (2 max |y|) at the shortest lever
+    grip: float
     reasons: tuple[str, ...]
+    hold: str = "end-on"  # "end-on" | "side"
+    need: float = 0.0  # the shortest lever the prototype asks of this hold (lever; side: side_need)
 
     @property
     def lever(self) -> float:
@@ -837,6 +1002,27 @@ class _Geometry:
             self._axis_pt = lat[0] * self.e1 + lat[1] * self.e2
         return self._axis_pt
 
+    def cut(self, s: float) -> np.ndarray:
+        """The points where the mesh's edges cross the plane at axis coordinate s (the section's vertices)."""
+        if not hasattr(self, "_E"):
+            E = np.asarray(self.mesh.edges_unique, dtype=int)
+            self._E, self._ea, self._eb = E, self.s[E[:, 0]], self.s[E[:, 1]]
+            self._emin, self._emax = np.minimum(self._ea, self._eb), np.maximum(self._ea, self._eb)
+        m = (self._emin < s) & (self._emax > s)
+        if not m.any():
+            return np.zeros((0, 3))
+        E, a, b = self._E[m], self._ea[m], self._eb[m]
+        t = (s - a) / (b - a)
+        P0, P1 = self.V[E[:, 0]], self.V[E[:, 1]]
+        return P0 + t[:, None] * (P1 - P0)
+
+    def slab(self, s0: float, s1: float) -> np.ndarray:
+        """Points whose convex hull is the mesh's surface within s in [s0, s1]: the vertices inside and the two
+        boundary sections (exact for a maximum of any convex function, e.g. a projection, over the slab)."""
+        s0, s1 = min(s0, s1), max(s0, s1)
+        inside = self.V[(self.s >= s0) & (self.s <= s1)]
+        return np.concatenate([inside, self.cut(s0), self.cut(s1)], axis=0)
+
     def radial_max(self, c: np.ndarray, s0: float, s1: float) -> float:
         """Largest distance from the axis line through c over the slab s in [s0, s1]."""
         s0, s1 = min(s0, s1), max(s0, s1)
@@ -862,20 +1048,195 @@ def _geometry(mesh, axis) -> _Geometry:
     return g
 
 
+def _side_uses(geo: "_Geometry | None", descriptor: ToolDescriptor, sign: int, region: Region, pt: np.ndarray,
+               push: np.ndarray, label: str, kind: str, need: float, proto: Prototype, gs: GripperSpec,
+               check_w: bool, step: float = 0.005, rolls: int = 36) -> tuple[list[Use], list[str]]:
+    """The side holds of one contact region (see `judge`): (uses, blockers)."""
+    d = np.asarray(descriptor.axis, float)
+    d = d / np.linalg.norm(d)
+    ax = sign * d
+    ph = gs.pad_height / 2
+    hh = gs.height / 2 + gs.palm_margin
+    lim = gs.side_reach_max
+    t_c = float(np.asarray(pt, float) @ ax)
+    box = proto.link == "box"
+    pre = f"{label}: side grasp"
+    if geo is None:  # the shaft's section everywhere: width × thickness about the axis
+        w, t = descriptor.width, (descriptor.thickness if descriptor.thickness > 0 else descriptor.width)
+        t_rear = float(np.asarray((descriptor.ends[1] if sign > 0 else descriptor.ends[0]).tip) @ ax)
+        c = np.asarray((descriptor.ends[1] if sign > 0 else descriptor.ends[0]).region.centre, float)
+        c = c - float(c @ ax) * ax
+        t_lo, t_hi = t_rear + ph, t_c - ph
+        th = np.linspace(0, 2 * math.pi, rolls, endpoint=False)  # y at angle th from the width's direction
+        grip1 = np.abs(np.cos(th)) * w + np.abs(np.sin(th)) * t
+        back1 = (np.abs(np.sin(th)) * w + np.abs(np.cos(th)) * t) / 2
+        ts = (np.unique(np.clip([t_lo, t_c - need, t_hi], t_lo, t_hi)) if t_hi > t_lo else np.zeros(0))
+        grips, backs = np.tile(grip1, (len(ts), 1)), np.tile(back1, (len(ts), 1))
+        across_at = lambda t_: descriptor.envelope  # noqa: E731
+        dims_at = lambda t_: (t, descriptor.envelope)  # noqa: E731
+    else:
+        c = geo.axis_point()
+        t_rear = geo.lo if sign > 0 else -geo.hi
+        t_front = geo.hi if sign > 0 else -geo.lo
+        t_lo, t_hi = t_rear + ph, min(t_front, t_c) - ph
+        n = int(math.ceil((t_hi - t_lo) / step)) + 1 if t_hi > t_lo else 0
+        ts = np.linspace(t_lo, t_hi, n) if n > 1 else np.array([t_lo] * n)
+        t_need = t_c - need
+        if n > 1 and t_lo < t_need < t_hi:  # the lever limit as a station of its own: the run ends exactly there
+            ts = np.sort(np.append(ts, t_need))
+        e1 = geo.e1
+        e2 = _cross(ax, e1)
+        th = np.linspace(0, 2 * math.pi, rolls, endpoint=False)
+        Y = np.cos(th)[:, None] * e1 + np.sin(th)[:, None] * e2  # finger axes
+        X = np.cross(Y, ax)  # approach axes (x = y × z, z = ax)
+        grips, backs = np.zeros((len(ts), rolls)), np.zeros((len(ts), rolls))
+        for k, t in enumerate(ts):
+            P = geo.lateral(geo.slab(sign * (t - ph), sign * (t + ph)), c)
+            Q = geo.lateral(geo.slab(sign * (t - hh), sign * (t + hh)), c)
+            grips[k] = 2 * np.max(np.abs(P @ Y.T), axis=0) if len(P) else 0.0
+            backs[k] = np.max(-(Q @ X.T), axis=0) if len(Q) else 0.0
+        ahead_hook = 1e-3 if kind == "hook" else 0.0
+
+        def across_at(t_):
+            a0, a1 = t_ + gs.tip_offset, t_c - ahead_hook
+            return geo.radial_max(c, sign * min(a0, a1), sign * a1)
+
+        def dims_at(t_):
+            a0, a1 = min(t_ + gs.tip_offset, t_c - ahead_hook), t_c - ahead_hook
+            t_min = t_max = 0.0
+            for x in np.append(np.arange(math.ceil(a0 / 0.01) * 0.01, a1, 0.01), [a0, a1]):
+                tn, _, tx = geo.widths(sign * x, c)
+                t_min, t_max = max(t_min, tn), max(t_max, tx)
+            return t_min, t_max
+    if len(ts) == 0:
+        return [], [f"{pre}: too short to hold across ({max(t_c - t_rear, 0.0):.3f} m behind the contact)"]
+    fit = (grips <= gs.opening + 1e-6) & (backs <= lim + 1e-6) & (grips > 0)
+    fits = fit.any(axis=1)
+    levers = t_c - ts
+    long_enough = levers >= need - 1e-9
+    wide_ok = np.ones(len(ts), bool)
+    across = np.zeros(len(ts))
+    for k in range(len(ts)):
+        if not (fits[k] and long_enough[k]):
+            continue
+        across[k] = across_at(ts[k])
+        if check_w:
+            if box:
+                a, b = sorted((proto.width, proto.height))
+                tn, tx = dims_at(ts[k])
+                wide_ok[k] = tn <= a + 1e-9 and tx <= b + 1e-9
+            else:
+                wide_ok[k] = across[k] <= proto.width + 1e-9
+    ok = fits & long_enough & wide_ok
+    blockers: list[str] = []
+    uses: list[Use] = []
+    rear_name = "-axis" if sign > 0 else "+axis"
+    span = f"{levers.min():.2f}–{levers.max():.2f} m from the contact"
+    if not fits.any():
+        # the station where the tool comes nearest to fitting, and which condition fails there
+        v = np.where(grips > 0, np.maximum(grips / gs.opening, backs / lim), np.inf).min(axis=1)
+        if not np.isfinite(v).any():
+            return uses, [f"{pre}: nothing to grasp under the pads ({span})"]
+        k = int(np.argmin(v))
+        g, b = grips[k], backs[k]
+        lim_s = (f"at most {lim:.3f} m: the palm face {gs.palm:.3f} m behind the grasp centre, "
+                 f"{gs.palm_margin * 1000:.0f} mm margin, the axis up to {gs.side_depth * 1000:.0f} mm toward the "
+                 f"fingertips")
+        if g.min() > gs.opening + 1e-6:
+            blockers.append(f"{pre}: the section {g.min():.3f} m wide under the pads does not fit the "
+                            f"{gs.opening:.3f} m opening (nowhere {span})")
+        elif b.min() > lim + 1e-6:
+            blockers.append(f"{pre}: however it is turned the tool reaches {b.min():.3f} m from its axis toward the "
+                            f"palm ({lim_s}; nowhere {span})")
+        else:
+            jg = int(np.argmin(g))
+            clear = b <= lim + 1e-6
+            g_clear = float(np.min(g[clear]))
+            blockers.append(f"{pre}: with the fingers across its {g[jg]:.3f} m thickness the tool reaches "
+                            f"{b[jg]:.3f} m toward the palm ({lim_s}); turned to clear the palm, the section "
+                            f"{g_clear:.3f} m wide under the pads does not fit the {gs.opening:.3f} m opening "
+                            f"(nowhere {span})")
+        if levers.max() < need - 1e-9:
+            blockers.append(f"{pre}: also too short: {levers.max():.3f} m beyond a grasp, a side hold needs "
+                            f"{need:.3f} m")
+        return uses, blockers
+    if not (fits & long_enough).any():
+        why = (f" (the prototype's lever {proto.lever:.2f} m; with the tool across the gripper its wrist stands "
+               f"beside the tool, not behind it)" if need > proto.lever + 1e-6 else "")
+        blockers.append(f"{pre}: too short: {levers[fits].max():.3f} m from the contact to the farthest grasp "
+                        f"point, a side hold needs {need:.3f} m{why}")
+        return uses, blockers
+    if not ok.any():
+        k = int(np.argmin(np.where(fits & long_enough, across, np.inf)))
+        if box:
+            tn, tx = dims_at(ts[k])
+            a, b = sorted((proto.width, proto.height))
+            blockers.append(f"{pre}: too thick: {tn:.3f} × {tx:.3f} m across, the prototype allows at most "
+                            f"{a:.3f} × {b:.3f} m")
+        else:
+            blockers.append(f"{pre}: too thick: {across[k]:.3f} m across, the prototype allows at most "
+                            f"{proto.width:.3f} m")
+        return uses, blockers
+    # contiguous runs of admissible stations: one use each
+    runs, k = [], 0
+    while k < len(ts):
+        if ok[k]:
+            j = k
+            while j + 1 < len(ts) and ok[j + 1]:
+                j += 1
+            runs.append((k, j))
+            k = j + 1
+        else:
+            k += 1
+    for a, b in runs:
+        t_a, t_b = float(ts[a]), float(ts[b])  # longest, shortest lever
+        lever_l, lever_s = t_c - t_a, t_c - t_b
+        grip = float(np.min(grips[b][fit[b]]))
+        acr = float(max(across[a:b + 1]))
+        p_l, p_s = c + t_a * ax, c + t_b * ax
+        line_r = (f"usable: {label} forward, side grasp {t_a - t_rear:.3f}–{t_b - t_rear:.3f} m from the "
+                  f"{rear_name} end, lever {lever_l:.3f}–{lever_s:.3f} m ≥ {need:.3f} m, {acr:.3f} m across"
+                  + (f" ≤ {proto.width:.3f} m" if check_w else "") + f", grip {grip * 1000:.0f} mm")
+        uses.append(Use(kind, int(sign), region, tuple(float(x) for x in pt), tuple(float(x) for x in push),
+                        tuple(float(x) for x in ax), (tuple(float(x) for x in p_l), tuple(float(x) for x in p_s)),
+                        (float(lever_l), float(lever_s)), acr, grip, (line_r,), "side", float(need)))
+    return uses, blockers
+
+
 def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, mesh=None,
-          gripper: GripperSpec | None = None) -> Verdict:
+          gripper: GripperSpec | None = None, holds: Sequence[str] = ("end-on", "side"),
+          lever_margin: float = 0.02) -> Verdict:
     """Boolean checks of a tool against the prototype (§5.1.2), from geometry and the given `rigid` only.
 
     For every region of the prototype's contact kind (flat ends for "flat-end", sharp ends for "sharp-end",
-    hooks for "hook"), the tool is held end-on with that region forward. The grasp point lies on the axis within
-    `behind_max` (0.025 m) of the rear end (the palm); the lever, grasp -> contact along the axis, must be at least
-    ``proto.lever`` (tip offset + Δl); under the finger pads the section's thinnest extent must fit the opening;
-    between the fingertips and the contact (a hook: its inner face) the tool's diameter about the axis must be at
-    most the prototype's width (a box link: thinnest ≤ the smaller of width/height, widest ≤ the larger).
+    hooks for "hook"), with that region forward, two holds are checked (`holds`):
+
+    * **end-on** (axis along the gripper's +x): the grasp point lies on the axis within `behind_max` (0.025 m) of
+      the rear end (the palm); the lever, grasp -> contact along the axis, must be at least ``proto.lever`` (tip
+      offset + Δl); under the finger pads the section's thinnest extent must fit the opening.
+    * **side** (axis along the gripper's +z, the power grasp of a stick): the grasp point anywhere on the axis
+      where (a) the slab under the pads (``pad_height`` along the axis) fits the opening along the finger axis,
+      centred on the axis, (b) within the palm's height (± height/2 + palm_margin along the axis) the tool
+      reaches at most ``behind_max`` toward the palm from its axis — ``side_reach_max`` when the axis sits up to
+      ``side_depth`` toward the fingertips — for one roll about the axis that also satisfies (a), and (c) the
+      lever is at least ``proto.side_need`` (>= proto.lever: the wrist stands beside a side-held tool, see
+      `prototype`). Checked at stations every 5 mm along the axis; each contiguous run of admissible stations
+      is one side Use, its grasp_segment from the longest to the shortest lever.
+
+    For both, between the fingertips (grasp + tip offset) and the contact (a hook: its inner face) the tool's
+    diameter about the axis must be at most the prototype's width (a box link: thinnest ≤ the smaller of
+    width/height, widest ≤ the larger).
+
+    Order of the uses: first those whose longest lever clears their hold's need by `lever_margin`, then by the
+    lever they would be held at — need + margin, clamped to the use's levers — shortest first: a compact hold is
+    easier to wield (less tool to swing past obstacles, less moment on the wrist) and leaves the arm room at
+    the end of a pull, where the hand comes back toward the body; then end-on before side (the hold Algorithm 1
+    measured), then the +axis end first.
 
     `mesh` (the tool frame's mesh the descriptor came from) makes sections, the hook's inner face and the
-    diameters exact; without it the shaft's thickness stands for the grip, the envelope for the diameter and
-    the hook part's centre for its contact. rigid=None: not checked (noted in the reasons).
+    diameters exact; without it the shaft's thickness stands for the grip, the envelope for the diameter, the
+    shaft (width × thickness) for every side-grasp section and the hook part's centre for its contact.
+    rigid=None: not checked (noted in the reasons).
     """
     gs = gripper or proto.gripper
     reasons: list[str] = []
@@ -929,7 +1290,16 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
         blockers.append(f"unknown contact kind {kind!r}")
 
     uses: list[Use] = []
+    need_s = proto.side_need
     for sign, region, pt, push, label in cands:
+        if "side" in holds:
+            su, sb = _side_uses(geo, descriptor, sign, region, pt, push, label, kind, need_s, proto, gs, check_w)
+        else:
+            su, sb = [], []
+        if "end-on" not in holds:
+            uses.extend(su)
+            blockers.extend(sb)
+            continue
         ax = sign * d  # grasp -> contact
         s_c = float(pt @ ax)  # contact along the use axis
         rear = (s_lo if sign > 0 else s_hi) * sign  # rear end along ax (its minimum)
@@ -981,6 +1351,8 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
                 why.append(f"too thick: {across:.3f} m across, the prototype allows at most {proto.width:.3f} m")
         if why:
             blockers.extend(f"{label}: {w}" for w in why)
+            uses.extend(su)
+            blockers.extend(sb)
             continue
         p_long = p_lo
         p_short = p_lo + b_hi * ax
@@ -991,8 +1363,16 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
         seg = (tuple(float(x) for x in p_long), tuple(float(x) for x in p_short))
         uses.append(Use(kind, int(sign), region, tuple(float(x) for x in pt), tuple(float(x) for x in push),
                         tuple(float(x) for x in ax), seg, (float(full), float(full - b_hi)), float(across),
-                        float(grip), (line_r,)))
-    uses.sort(key=lambda u: -u.lever)
+                        float(grip), (line_r,), "end-on", float(need)))
+        uses.extend(su)
+        blockers.extend(sb)
+
+    def order(u: Use):
+        held = min(max(u.need + lever_margin, u.levers[1]), u.levers[0])
+        return (0 if u.levers[0] >= u.need + lever_margin - 1e-9 else 1, round(held, 6),
+                0 if u.hold == "end-on" else 1, -u.sign, -round(u.levers[0], 6))
+
+    uses.sort(key=order)
     rigid_ok = rigid is not False
     accepted = bool(uses) and rigid_ok
     for u in uses:
@@ -1001,8 +1381,10 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
         reasons.insert(0, "rejected: not rigid: the prototype is rigid")
         reasons.extend(b for b in blockers if not b.startswith("not rigid"))
     elif accepted:
-        reasons.insert(0, f"accepted: {len(uses)} way(s) to hold it for a {kind} contact")
-        reasons.extend(f"(other region) {b}" for b in blockers)
+        n_side = sum(u.hold == "side" for u in uses)
+        reasons.insert(0, f"accepted: {len(uses)} way(s) to hold it for a {kind} contact "
+                          f"({len(uses) - n_side} end-on, {n_side} side)")
+        reasons.extend(f"(not usable) {b}" for b in blockers)
     else:
         first = blockers[0] if blockers else "no usable region"
         reasons.insert(0, f"rejected: {first}")
@@ -1015,17 +1397,21 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
 class Grasp:
     use: Use
     T_tool_in_gripper: np.ndarray  # the tool frame in gripper_link coordinates (T_world_tool = T_world_gl @ this)
-    grasp_point: tuple[float, float, float]  # tool frame; at gripper_link's origin
+    grasp_point: tuple[float, float, float]  # tool frame, on the axis; at gripper_link's origin (+ depth along x)
     lever: float  # grasp point -> contact point along the tool axis
     roll: float  # finger axis about the tool axis, from the thinnest direction of the section (rad)
     grip: float  # the tool's extent along the finger axis under the pads
     pick: np.ndarray  # gripper_link world pose that holds the tool lying at tool_pose
     pre_pick: np.ndarray | None  # the approach start (0.10 m away), None when no approach is feasible
-    approach: str  # "above" (descend along world -z) or "axial" (slide along the tool axis); "" unknown
+    # "above" (descend along world -z), "axial" (end-on: slide along the tool axis) or "lateral" (side: move
+    # along the gripper's x, across the tool's axis, from the side); "" unknown
+    approach: str
     q: np.ndarray | None = None  # collision-free IK at `pick` (robot given)
     q_pre: np.ndarray | None = None  # at `pre_pick`
     reason: str = ""
     tip_in_gripper: np.ndarray | None = None  # the use's contact frame in gripper_link coordinates (tip_frame)
+    hold: str = "end-on"  # the use's hold: "end-on" (tool axis along gripper +x) or "side" (along gripper +z)
+    depth: float = 0.0  # side: the grasp point (on the tool axis) sits at gripper_link + depth along its +x
 
     @property
     def reachable(self) -> bool:
@@ -1048,20 +1434,39 @@ def _frame(o: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def grasp_poses(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarray, *, n: int = 12,
                 rolls: int = 8, offsets: int = 3, robot: RobotModel | None = None,
                 gripper: GripperSpec | None = None, approach_distance: float = 0.10, starts: int = 6,
-                exclude: Iterable[str] = (), seed: int = 0, stats: Stats | None = None) -> list[Grasp]:
-    """End-on grasps for `use` of the tool whose mesh (tool frame) lies at the world pose `tool_pose`.
+                exclude: Iterable[str] = (), seed: int = 0, stats: Stats | None = None,
+                lever_margin: float = 0.02) -> list[Grasp]:
+    """Grasps for `use` of the tool whose mesh (tool frame) lies at the world pose `tool_pose`, for the use's hold.
 
-    Candidates: `offsets` grasp points over the use's grasp segment × `rolls` finger axes about the tool axis
-    (those where the tool's extent along the finger axis under the pads fits the opening). Each gives
+    End-on (use.hold "end-on"): `offsets` grasp points over the use's grasp segment × `rolls` finger axes about
+    the tool axis (those where the tool's extent along the finger axis under the pads fits the opening). Each gives
     T_tool_in_gripper (gripper_link: origin at the grasp point, x along use.axis toward the contact end, y the
     finger axis) and the pick pose ``tool_pose @ inv(T_tool_in_gripper)``. Approaches: "above" (pre-pick 0.10 m
-    higher; fingers must close horizontally) and "axial" (pre-pick 0.10 m back along the tool axis).
+    higher; fingers must close horizontally) and "axial" (pre-pick 0.10 m back along the tool axis). Order:
+    reachable first, then the longest lever, then the finger axis nearest the thinnest direction, then "above"
+    before "axial".
+
+    Side (use.hold "side"): `offsets` grasp points from the lever ``use.need + lever_margin`` (clamped to the
+    use's levers) to the longest lever × `rolls` approach axes about the tool axis, the first pointing down in
+    the world (the natural pick of a lying tool: from above, the fingers closing horizontally across it); those
+    where the section under the pads fits the opening and the tool clears the palm. gripper_link: z along
+    use.axis, x the approach axis, y = z × x the finger axis; the grasp point (on the tool axis) at
+    gripper_link + depth·x, depth from the least that clears the palm up to ``side_depth`` (0.025 m): with a
+    robot, a pick pose in collision is tried again deeper (at 0.02 m, then 0.025 m) — a tool lying on a table
+    with its axis less than 0.032 m above it (the pads' reach beyond gripper_link) is held toward the fingertips.
+    Approaches: "above" (pre-pick 0.10 m higher, when the approach axis points within 60° of down and the
+    finger axis is within 30° of horizontal) and "lateral" (pre-pick 0.10 m back along the gripper's x). Order:
+    reachable first, then the lever nearest need + margin, then "above" before "lateral", the shallowest depth,
+    the finger axis nearest the section's thinnest direction.
 
     With `robot`, each pick and pre-pick pose gets a collision-free IK (full pose; the robot's obstacles minus
-    `exclude`, which must leave out the tool itself); only the endpoints of the approach are checked. Order:
-    reachable first, then the longest lever, then the finger axis nearest the thinnest direction, then "above"
-    before "axial". At most `n` are returned.
+    `exclude`, which must leave out the tool itself); only the endpoints of the approach are checked. At most
+    `n` are returned.
     """
+    if use.hold == "side":
+        return _side_grasps(descriptor, mesh, use, tool_pose, n=n, rolls=rolls, offsets=offsets, robot=robot,
+                            gripper=gripper, approach_distance=approach_distance, starts=starts, exclude=exclude,
+                            seed=seed, stats=stats, lever_margin=lever_margin)
     gs = gripper or FETCH_GRIPPER
     tool_pose = np.asarray(tool_pose, float)
     ax = np.asarray(use.axis, float)
@@ -1125,6 +1530,140 @@ def grasp_poses(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarra
                     0 if chosen == "above" else 1)
             out.append((rank, grasp))
     out.sort(key=lambda t: t[0])
+    return [g for _, g in out[:n]]
+
+
+class _Fingers:
+    """The finger pads at a given opening, checked against the robot's obstacles (the robot model's fingers are
+    fixed closed at ±0.015 m: a side grasp's pads stand further out, at ±(grip/2 + pad thickness), and open to
+    ±(opening/2 + pad thickness) for the approach)."""
+
+    def __init__(self, robot: RobotModel, exclude: Iterable[str], gs: GripperSpec) -> None:
+        ex = set(exclude)
+        self.items = [(nm, sh, _tf(np.asarray(T, float))) for nm, sh, T in _robot_obstacles(robot) if nm not in ex]
+        self.gs = gs
+        self.pad = coal.Box(float(gs.pad_back + gs.pad_front), float(gs.pad_thickness), float(gs.pad_height))
+        self.req = coal.CollisionRequest()
+        self.res = coal.CollisionResult()
+
+    def hits(self, pose: np.ndarray, half_gap: float) -> list[str]:
+        gs, out = self.gs, []
+        for side in (1.0, -1.0):
+            M = np.eye(4)
+            M[0, 3] = (gs.pad_front - gs.pad_back) / 2
+            M[1, 3] = side * (half_gap + gs.pad_thickness / 2)
+            tf = _tf(pose @ M)
+            for nm, sh, tfo in self.items:
+                self.res.clear()
+                if coal.collide(self.pad, tf, sh, tfo, self.req, self.res) and nm not in out:
+                    out.append(nm)
+        return out
+
+
+def _side_grasps(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarray, *, n: int, rolls: int,
+                 offsets: int, robot: RobotModel | None, gripper: GripperSpec | None, approach_distance: float,
+                 starts: int, exclude: Iterable[str], seed: int, stats: Stats | None,
+                 lever_margin: float) -> list[Grasp]:
+    """Side grasps (see `grasp_poses`)."""
+    gs = gripper or FETCH_GRIPPER
+    tool_pose = np.asarray(tool_pose, float)
+    ax = np.asarray(use.axis, float)
+    ax = ax / np.linalg.norm(ax)
+    sign = use.sign
+    d = np.asarray(descriptor.axis, float)
+    geo = _geometry(mesh, d) if mesh is not None else None
+    p_long = np.asarray(use.grasp_segment[0], float)
+    c = geo.axis_point() if geo is not None else p_long - float(p_long @ ax) * ax
+    t_c = float(np.asarray(use.point, float) @ ax)
+    l_long, l_short = use.levers
+    need = use.need if use.need > 0 else l_short
+    pref = min(max(need + lever_margin, l_short), l_long)
+    levers = np.linspace(pref, l_long, max(1, offsets)) if l_long - pref > 1e-6 else np.array([pref])
+    ph, hh, bm, dmax = gs.pad_height / 2, gs.height / 2 + gs.palm_margin, gs.behind_max, gs.side_depth
+    up = np.array([0.0, 0.0, 1.0])
+    down_t = tool_pose[:3, :3].T @ -up  # world down in the tool frame
+    x0 = down_t - float(down_t @ ax) * ax
+    if np.linalg.norm(x0) < 0.1:  # the tool stands upright: start from any direction across it
+        x0 = _cross(ax, [1.0, 0, 0] if abs(ax[0]) < 0.9 else [0, 1.0, 0])
+    x0 = x0 / np.linalg.norm(x0)
+    x1 = _cross(ax, x0)
+    sv = _solver(robot, exclude, seed, stats) if robot is not None else None
+    fingers = _Fingers(robot, exclude, gs) if robot is not None else None
+    T_contact = _contact_frame(np.asarray(use.point, float), np.asarray(use.direction, float))
+    out: list[tuple[tuple, Grasp]] = []
+    for L in levers:
+        t = t_c - float(L)
+        g = c + t * ax
+        if geo is not None:
+            P = geo.lateral(geo.slab(sign * (t - ph), sign * (t + ph)), c)
+            Q = geo.lateral(geo.slab(sign * (t - hh), sign * (t + hh)), c)
+            _, u_thin, _ = geo.widths(sign * t, c)
+        else:  # no mesh: the shaft's section taken as a square of its width (the descriptor gives no directions)
+            w = descriptor.width / 2
+            e1 = _cross(ax, [1.0, 0, 0] if abs(ax[0]) < 0.9 else [0, 1.0, 0])
+            e1 /= np.linalg.norm(e1)
+            e2 = _cross(ax, e1)
+            P = Q = np.array([a * e1 + b * e2 for a in (-w, w) for b in (-w, w)])
+            u_thin = e1
+        u_perp = _cross(ax, u_thin)
+        for k in range(max(1, rolls)):
+            th = 2 * math.pi * k / max(1, rolls)
+            x = math.cos(th) * x0 + math.sin(th) * x1
+            y = _cross(ax, x)  # y = z × x with z = ax
+            grip = float(2 * np.max(np.abs(P @ y))) if len(P) else 0.0
+            back = float(np.max(-(Q @ x))) if len(Q) else 0.0
+            d_min = max(0.0, back - bm)
+            if grip > gs.opening + 1e-6 or grip <= 0.0 or d_min > dmax + 1e-6:
+                continue
+            phi = math.atan2(float(y @ u_perp), float(y @ u_thin))
+            dev = min(abs(math.remainder(phi, math.pi)), math.pi)
+            depths = [d_min] + [dd for dd in (0.02, dmax) if dd > d_min + 1e-6]
+            for depth in depths:
+                T_gt = _frame(g - depth * x, x, y)  # gripper_link in the tool frame (z = ax)
+                T_tg = np.linalg.inv(T_gt)
+                pick = tool_pose @ T_gt
+                xw, yw = pick[:3, 0], pick[:3, 1]
+                approaches = []
+                if -(xw @ up) > 0.5 and abs(yw @ up) < 0.5:
+                    pre = pick.copy()
+                    pre[:3, 3] += approach_distance * up
+                    approaches.append(("above", pre))
+                approaches.append(("lateral", pick @ _tx(-approach_distance)))
+                q = q_pre = None
+                chosen, pre_pose, reason, pairs = "", None, "", []
+                if sv is None:
+                    chosen, pre_pose = approaches[0]
+                    break
+                hit = fingers.hits(pick, grip / 2) or fingers.hits(pick, gs.opening / 2)
+                if hit:  # closed on the tool, or open just before closing
+                    reason = f"finger pads in collision at the pick ({', '.join(hit[:3])})"
+                    continue  # deeper toward the fingertips may clear it (a tool lying on a table)
+                approaches = [(nm, pre) for nm, pre in approaches if not fingers.hits(pre, gs.opening / 2)]
+                if not approaches:
+                    reason = "finger pads in collision at every pre-pick pose"
+                    break
+                q, err, pairs, _ = sv.free_ik(pick, sv.seeds(None, 1, starts))
+                if q is None:
+                    reason = (f"pick pose in collision ({', '.join(pairs[:3])})" if pairs
+                              else f"pick pose out of reach (by {err:.3f} m)")
+                    if pairs:
+                        continue  # deeper toward the fingertips may clear it (a tool lying on a table)
+                    break
+                for name, pre in approaches:
+                    qp, _, pp, _ = sv.free_ik(pre, [q] + sv.seeds(None, 0, 2))
+                    if qp is not None:
+                        chosen, pre_pose, q_pre = name, pre, qp
+                        break
+                    reason = f"no collision-free approach ({', '.join(pp[:3]) or 'out of reach'})"
+                if q_pre is not None:
+                    reason = ""
+                break
+            grasp = Grasp(use, T_tg, tuple(float(v) for v in g), float(L), float(phi), grip, pick, pre_pose, chosen,
+                          q, q_pre, reason, T_tg @ T_contact, "side", float(depth))
+            rank = (0 if (sv is None or grasp.reachable) else 1, round(abs(float(L) - pref), 6),
+                    0 if chosen == "above" else 1, round(depth, 6), round(dev, 6), k)
+            out.append((rank, grasp))
+    out.sort(key=lambda r: r[0])
     return [g for _, g in out[:n]]
 
 
