@@ -627,7 +627,10 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
             errors.append(pe + ROT_SCALE * re)
             blocked.append(False)
             sols.append(q)
-    order = sorted(range(len(tips)), key=lambda k: (errors[k], blocked[k]), reverse=True)
+    # the largest error first; among targets blocked only by collisions (error 0), the farthest from the arm
+    order = sorted(range(len(tips)), key=lambda k: (errors[k], blocked[k],
+                                                    float(np.linalg.norm(np.asarray(targets[k])[:3, 3] - sv.centre))),
+                   reverse=True)
     kf = order[0]
     err_max = errors[kf]
     far = Farthest(kf, np.asarray(targets[kf], float), float(err_max), bool(blocked[kf]))

@@ -46,6 +46,7 @@ LIFT = 0.005  # m: grasps and tips kept this far above a support surface
 FINGERTIP = 0.031  # m from gripper_link to the fingertips along the gripper's x (notes/geometry.md)
 ROLLS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
 SAMPLES = 6  # candidate values a sampler returns
+REBASE_TOL = 1e-3  # m (and rad, roughly): an observed pose this close to the known one is the same
 COMFORT = 0.8  # m, horizontal distance from the arm's first joint that the hand reaches in most orientations
 HEIGHTS = (0.35, 0.6, 0.85)  # contact heights, as fractions of the body's height
 PITCHES = (0.0, math.radians(25.0), math.radians(45.0))  # the end effector level, and pointing down at the contact
@@ -82,7 +83,7 @@ class GeometricBackend:
     """The built-in evaluators over one scene.  Deterministic; memoised."""
 
     def __init__(self, scene, base_dir: str | Path | None = None, *, world: World | None = None,
-                 robot: RobotModel | None = None, ik_starts: int = 6) -> None:
+                 robot: RobotModel | None = None, ik_starts: int = 6, focus: tuple[str, ...] = ()) -> None:
         if scene is None or scene.robot is None:
             raise ValueError("the problem has no :scene with a robot; the geometric evaluators need one")
         self.scene = scene
@@ -91,6 +92,9 @@ class GeometricBackend:
         self.robot = robot if robot is not None else RobotModel.from_scene(scene.robot, base_dir)
         self.robot.set_margin(CLEARANCE)
         self.ik_starts = ik_starts
+        # the bodies the task is about (those its goal names): the targets the bare gripper misses on them are
+        # what a tool must reach (the thesis's P); missing a tool lying on the table is not a reason for a tool
+        self.focus = tuple(b for b in focus if b in self.world.bodies)
         self._pieces: dict[str, list[tuple[int, np.ndarray]]] = {}
         for name, solid in self.world.solids.items():
             for k, (shape, local) in enumerate(solid.pieces):
@@ -108,11 +112,14 @@ class GeometricBackend:
     # ------------------------------------------------------------ the state --
     def rebase(self, poses: dict[str, np.ndarray]) -> None:
         """Take these as the bodies' poses where the state names none (re-planning from an observed
-        world, e.g. the simulator's); forgets every memoised answer."""
-        self.base_poses.update({k: np.asarray(v, dtype=float) for k, v in poses.items() if k in self.base_poses})
-        self._memo.clear()
-        self._unreached.clear()
+        world, e.g. the simulator's); forgets every memoised answer when something moved."""
+        new = {k: np.asarray(v, dtype=float) for k, v in poses.items() if k in self.base_poses}
+        if all(np.allclose(self.base_poses[k], T, atol=REBASE_TOL) for k, T in new.items()):
+            return  # nothing moved: every memoised answer still holds
+        self.base_poses.update(new)
+        self._memo.clear()  # the targets the bare gripper missed stay: they are the task's (moved with it)
         self._placed = None
+        self._attached = None
 
     def pose_of(self, body: str, state: State) -> np.ndarray:
         """The body's 4x4 pose in the predicted state."""
@@ -348,7 +355,7 @@ class GeometricBackend:
             heights = (round(float(centre[2]), 4), round(max(float(centre[2]), hi - 0.02), 4))
             side = [frame_along(np.array([centre[0], centre[1], z]), d, roll)
                     for z in dict.fromkeys(heights) for roll in (0.0, math.pi / 2)]
-            top = [frame_along(np.array([centre[0], centre[1], max(hi - 0.02, lo + FINGERTIP + LIFT)]),
+            top = [frame_along(np.array([centre[0], centre[1], max(hi - 0.02, lo + FINGERTIP + LIFT + CLEARANCE)]),
                                (0.0, 0.0, -1.0), roll) for roll in (0.0, math.pi / 2)]
             return side + top
         heights = tuple(dict.fromkeys(round(lo + f * (hi - lo), 4) for f in HEIGHTS))
@@ -415,7 +422,7 @@ class GeometricBackend:
         if self.is_held(body, state) or body not in self.world.solids:
             return False
         ok = any(self.reach_solution(body, robot, state, mode) is not None for mode in self._modes(robot, state))
-        if not ok and self.held_tool(robot, state) is None:
+        if not ok and self.held_tool(robot, state) is None and (not self.focus or body in self.focus):
             self._record_unreached(body, None, state)
         return ok
 
@@ -518,9 +525,15 @@ class GeometricBackend:
                     c = self.contact_point(body, T, direction)
                     V = np.asarray(self.world.placed_mesh(body, T).vertices)
                     c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
-                else:
-                    direction = self.arrivals(point, state, mode)[0][1]
-                    c = np.asarray(point, dtype=float)
+                else:  # where the contact is when the arriving body is at the point
+                    arriving, direction = self.arrivals(point, state, mode)[0]
+                    c = np.asarray(point, dtype=float).copy()
+                    if arriving is not None:
+                        T = self.pose_of(arriving, state).copy()
+                        T[:2, 3] = c[:2]
+                        c = self.contact_point(arriving, T, direction)
+                        V = np.asarray(self.world.placed_mesh(arriving, T).vertices)
+                        c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
                 x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
                 sets[k].append(frame_along(c, x))
         return [ts for ts in sets if ts]
@@ -547,7 +560,8 @@ class GeometricBackend:
         return best
 
     def _body_pieces(self) -> tuple[str, ...]:
-        return tuple(self.robot.geom.geometryObjects[gid].name for pieces in self._pieces.values() for gid, _ in pieces)
+        return tuple(self.robot.geom.geometryObjects[gid].name for body in self.world.bodies
+                     for gid, _ in self._pieces[body])
 
     def _note(self, text: str) -> None:
         if text not in self.notes:

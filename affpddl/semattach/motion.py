@@ -24,7 +24,7 @@ def _segment_free(robot: RobotModel, a: np.ndarray, b: np.ndarray, step: float) 
 
 
 def plan_path(robot: RobotModel, start: np.ndarray, goal: np.ndarray, *, step: float = 0.05,
-              extend: float = 0.4, iterations: int = 2000, seed: int = 0) -> list[np.ndarray] | None:
+              extend: float = 0.4, iterations: int = 2500, seed: int = 0) -> list[np.ndarray] | None:
     a0, b0 = robot.to_angles(start), robot.to_angles(goal)
     lo, hi = robot.lower, robot.upper
     if robot.in_collision(robot.from_angles(b0)):

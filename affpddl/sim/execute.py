@@ -34,7 +34,8 @@ from affpddl.planner.state import State
 from affpddl.semattach.geometric import GRASP, POSE, PULL, PUSH, GeometricBackend, frame_along
 from affpddl.semattach.motion import plan_path
 
-APPROACH = 0.08  # m: pre-engage / pre-grasp offset
+APPROACH = 0.08  # m: pre-grasp offset
+APPROACHES = (0.08, 0.13, 0.18)  # m: pre-engage offsets tried (a tool threaded through a slot needs more)
 RETREAT = 0.08
 LIFT = 0.08
 OVERSHOOT = 0.01  # m pushed beyond the target along the stroke
@@ -211,13 +212,19 @@ class Executor:
         """Move (through home) to the first collision-free pose APPROACH away from G along one of `offsets`,
         then along the straight line to G."""
         self.backend.place(state, ignore=ignore)
-        for v in offsets:
-            pre = G.copy()
-            pre[:3, 3] += APPROACH * np.asarray(v, dtype=float) / np.linalg.norm(v)
-            res = self.robot.ik(pre, q, collision_free=True)
-            if not res.success:
-                continue
-            return self.go(res.q) and self.line(G)
+        for distance in APPROACHES:
+            for v in offsets:
+                pre = G.copy()
+                pre[:3, 3] += distance * np.asarray(v, dtype=float) / np.linalg.norm(v)
+                res = self.robot.ik(pre, q, collision_free=True)
+                if not res.success:
+                    continue
+                path = plan_path(self.robot, self.q_now(), res.q)
+                if path is None:
+                    continue
+                if self.sim.move_arm([self.angles(x) for x in path[1:]]) and self.line(G):
+                    return True
+                return False
         self.sim.last_failure = "no collision-free approach pose"
         return False
 
@@ -234,11 +241,17 @@ class Executor:
         """Engage the body with the end effector's contact and move the contact along the motion until the
         body is at the target."""
         robot = self.backend.robot_name
-        sol = self.backend.reach_solution(body, robot, state, mode)
-        if sol is None:
-            return False
-        q, C, F = sol
-        G = F @ np.linalg.inv(C)
+        start = self.sim.body_pose(body)[:3, 3]
+        goal = self.backend.target_pose(body, target, state)[:3, 3]
+        stroke = self._matched_stroke(body, target, state, mode, start, goal)
+        if stroke is None:
+            sol = self.backend.reach_solution(body, robot, state, mode)
+            if sol is None:
+                return False
+            q, C, F = sol
+            G, G_end = F @ np.linalg.inv(C), None
+        else:
+            q, C, F, G, G_end = stroke
         d = F[:3, 0].copy()
         d[2] = 0.0
         d /= np.linalg.norm(d)
@@ -247,11 +260,11 @@ class Executor:
         offsets = ([-F[:3, 0], -d + 0.5 * up, up] if mode == PUSH else [up, up - 0.5 * d])
         if not self.approach(G, q, offsets, state):
             return False
-        start = self.sim.body_pose(body)[:3, 3]
-        goal = self.backend.target_pose(body, target, state)[:3, 3]
         distance = float((goal - start) @ d) + OVERSHOOT
         end = G.copy()
         end[:3, 3] += d * max(distance, 0.0)
+        if G_end is not None:  # the end of the stroke the planner checked
+            end = G_end
         self.backend.place(state, ignore=(body,))  # the body moves ahead of the contact
         if not self.line(end, speed=0.06):
             return False
@@ -260,6 +273,25 @@ class Executor:
         self.line(back, check=False)
         self.sim.settle(0.5)
         return True
+
+    def _matched_stroke(self, body: str, target: str, state: State, mode: str, start, goal):
+        """The stroke whose end the planner checked (canReachPose: the contact behind the body arrived at the
+        target), begun the same way (pitch, roll, height) where the body is now: (q, C, F, G, G_end) or None."""
+        end = self.backend.pose_solution(target, self.backend.robot_name, state, mode)
+        if end is None:
+            return None
+        q1, C, F1 = end
+        d = F1[:3, 0].copy()
+        d[2] = 0.0
+        d /= np.linalg.norm(d)
+        F = F1.copy()
+        F[:3, 3] -= d * float((goal - start) @ d)
+        G = F @ np.linalg.inv(C)
+        self.backend.place(state)
+        res = self.robot.ik(G, q1, collision_free=True)
+        if not res.success:
+            return None
+        return res.q, C, F, G, F1 @ np.linalg.inv(C)
 
     # ---------------------------------------------------------- the tree --
     def run_tree(self, tree: btm.Tree, plan, state: State) -> tuple[Run, State]:
