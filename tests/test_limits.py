@@ -7,10 +7,16 @@ search (pigeonhole: n + 1 pigeons, n holes; unsolvable, and only exhaustion show
 --timeout 1` must exit 3 within 1.5 s of the in-process call (1 s and 10 %, with room for a loaded
 2-core machine), not before 1 s, naming the phase it interrupted; and the test shows, by measuring
 a smaller version or the phase itself, that the work would have gone on far longer.
+
+The semantic planner (Algorithm 2, affpddl/planner/expansion.py) checks its deadline before every
+predicate it evaluates, not only once per expansion: an expansion may evaluate dozens of geometric
+predicates.  With predicates of 50 ms, a 0.3 s limit ends it within 0.45 s.
 """
 
 from __future__ import annotations
 
+import re
+import sys
 import time
 from pathlib import Path
 
@@ -21,9 +27,11 @@ from affpddl import exitcodes
 from affpddl.cli import main
 from affpddl.frontend import load
 from affpddl.planner import heuristics
+from affpddl.planner.expansion import Expander
 from affpddl.planner.ground import ground
 from affpddl.planner.limits import Deadline, SearchLimit
 from affpddl.planner.plan import plan_task
+from affpddl.semattach.interface import FunctionBackend
 
 import affpddl.planner.output  # noqa: F401  (imported by `plan`; imported here so that no import is timed)
 
@@ -206,3 +214,121 @@ def test_a_deadline_is_shared_by_the_phases(write):
     assert Deadline(None).remaining() is None and not Deadline(None).expired()
     with pytest.raises(SearchLimit):
         plan_task(task.domain, task.problem, deadline=Deadline(0.05))
+
+
+# ------------------------------------------------------------------------ the semantic planner --
+
+TOOLUSE = Path(__file__).resolve().parents[1] / "domains" / "tooluse.pddl"
+SLOW = 0.05  # seconds per predicate: a geometric one takes up to ~0.1 s
+SEMANTIC_LIMIT = 0.3
+SEMANTIC_ALLOWED = 0.45
+
+
+def tooluse_problem(goal: str, scene: bool = True) -> str:
+    """The tool-use world of tests/test_expansion.py; the scene only for the built-in evaluators
+    (their backend answers from it), none with Python attachments."""
+    objects = "can stick skillet".split()
+    poses = "far near beyond".split()
+    bodies = "".join(f"\n    (body {o} :shape (box 0.1 0.1 0.1) :pose (0.6 0 0.8))" for o in objects)
+    regions = "".join(f"\n    (region {p} :shape (box 0.1 0.1 0.1) :pose (1 0 0.8))" for p in poses)
+    return ("(define (problem scenario) (:domain tool-use)\n"
+            f"  (:objects fetch - robot {' '.join(objects)} - physobj {' '.join(poses)} - pose)\n"
+            f"  (:init (robotHandEmpty fetch))\n  (:goal {goal})"
+            + (f"\n  (:scene (robot fetch :model fetch){bodies}{regions})" if scene else "") + ")\n")
+
+
+def symbolic_world():
+    sys.path.insert(0, str(Path(__file__).parent))
+    from symbolic.world import World
+
+    return World(
+        places={"can": "far", "stick": "table", "skillet": "table", "hammer": "table"},
+        near={"table", "near"},
+        tool_reach={"stick": {"far", "beyond", "near", "table"}, "skillet": {"far", "near", "table"}},
+        hooks={"skillet"},
+        flat_ends={"stick"},
+        lines={("far", "beyond"), ("far", "near"), ("near", "beyond")},
+        slidable={"can"},
+    )
+
+
+def slow_backend(counter: list[int]) -> FunctionBackend:
+    """The symbolic world's evaluators, each taking SLOW seconds, like geometry."""
+    base = symbolic_world().backend()
+
+    def slow(fn):
+        def evaluate(args, state):
+            counter.append(1)
+            time.sleep(SLOW)
+            return fn(args, state)
+
+        return evaluate
+
+    return FunctionBackend({name: slow(fn) for name, fn in base.predicates.items()}, base.relations)
+
+
+class OncePerExpansion(Expander):
+    """The semantic planner as it was: the deadline checked once per expansion, not in `holds`."""
+
+    def holds(self, atom, state):
+        att = self.domain.attachments.get(atom.predicate.lower())
+        if att is not None:
+            return self.backend.evaluate(att.evaluator, atom.args, state)
+        return atom in state.facts
+
+
+def test_the_semantic_planner_checks_the_deadline_before_each_predicate(write):
+    """One expansion of Algorithm 2 may evaluate dozens of geometric predicates; checked only between
+    expansions, a 0.3 s limit ended the run after 0.86 s (17 predicates).  Checked before each
+    predicate, it ends it within one predicate of the limit."""
+    files = write((TOOLUSE.read_text(), tooluse_problem("(objectAtPose can near)")), "tooluse")
+    task = load(*files)
+
+    calls: list[int] = []
+    start = time.perf_counter()
+    expander = Expander(task.domain, task.problem, slow_backend(calls), timeout=SEMANTIC_LIMIT)
+    with pytest.raises(SearchLimit) as caught:
+        expander.solve()
+    seconds = time.perf_counter() - start
+    assert caught.value.reason == f"the time limit ({SEMANTIC_LIMIT:g} s) was reached"
+    assert SEMANTIC_LIMIT <= seconds <= SEMANTIC_ALLOWED, f"the limit ended the search after {seconds:.2f} s"
+    assert len(calls) <= SEMANTIC_ALLOWED / SLOW
+
+    # The same search checked once per expansion goes on well past the limit: the test would see it.
+    calls_before = len(calls)
+    start = time.perf_counter()
+    with pytest.raises(SearchLimit):
+        OncePerExpansion(task.domain, task.problem, slow_backend(calls), timeout=SEMANTIC_LIMIT).solve()
+    assert time.perf_counter() - start > SEMANTIC_ALLOWED
+    assert len(calls) - calls_before > SEMANTIC_ALLOWED / SLOW
+
+
+def test_the_semantic_planner_timeout_ends_the_command_with_exit_3(write, tmp_path):
+    """The same through `affpddl plan --timeout`, the attachments being Python functions."""
+    module = f"slow_tooluse_{tmp_path.name.replace('-', '_')}"
+    names = sorted(symbolic_world().backend().predicates)
+    (tmp_path / f"{module}.py").write_text(
+        f"import sys, time\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from test_limits import symbolic_world\n"
+        "_b = symbolic_world().backend()\n"
+        + "".join(f"def {n.replace('-', '_')}(args, state):\n    time.sleep({SLOW})\n"
+                  f"    return _b.evaluate({n!r}, args, state)\n" for n in names)
+        + "".join(f"def {n.replace('-', '_')}(entity, params, state):\n"
+                  f"    return _b.sample({n!r}, entity, params, state)\n" for n in ("straight-line-poses", "reachable-poses"))
+    )
+    text = TOOLUSE.read_text()
+    head, _, rest = text.partition("(:attachments")
+    section, _, tail = rest.partition("\n\n")
+    section = re.sub(r"\((\w+) ([a-z-]+)\)",
+                     lambda m: f'({m.group(1)} "python:{module}:{m.group(2).replace("-", "_")}")', section)
+    files = write((head + "(:attachments" + section + "\n\n" + tail,
+                   tooluse_problem("(objectAtPose can near)", scene=False)), "slow-tooluse")
+
+    start = time.perf_counter()
+    load(*files)  # what the command does before planning, timed to be allowed for
+    reading = time.perf_counter() - start
+    result, seconds = timed_plan(*files, "--allow-code", "--timeout", str(SEMANTIC_LIMIT))
+    assert result.exit_code == exitcodes.LIMIT, result.output
+    assert "Traceback" not in result.output
+    assert result.stderr.startswith(f"affpddl: no plan yet: the time limit ({SEMANTIC_LIMIT:g} s) was reached after ")
+    assert seconds <= SEMANTIC_ALLOWED + 2 * reading + 0.1, f"--timeout {SEMANTIC_LIMIT} took {seconds:.2f} s"

@@ -192,6 +192,94 @@ def leaf_ids(predicates: Iterable[str], actions: Iterable[str]) -> tuple[dict[st
 
 # --------------------------------------------------------------------------- nodes
 
+# The composites compare, hash and print without recursion (their dataclass
+# methods would recurse once per level and fail on a tree a few hundred PPAs
+# deep): the same results as the generated methods, with an explicit stack.
+
+
+def _fields(node: Node) -> tuple:
+    """The fields of a composite other than its children."""
+    if isinstance(node, (Sequence, Fallback)):
+        return (node.reactive, node.name)
+    if isinstance(node, RetryUntilSuccessful):
+        return (node.num_attempts, node.name)
+    return (node.name,)
+
+
+def _is_composite(node: object) -> bool:
+    return isinstance(node, (Sequence, Fallback, RetryUntilSuccessful, Inverter))
+
+
+def _node_eq(self: Node, other: object) -> bool:
+    if other.__class__ is not self.__class__:
+        return NotImplemented
+    stack: list[tuple[object, object]] = [(self, other)]
+    while stack:
+        a, b = stack.pop()
+        if a is b:
+            continue
+        if a.__class__ is not b.__class__:
+            return False
+        if not _is_composite(a):
+            if a != b:
+                return False
+            continue
+        kids_a, kids_b = children(a), children(b)
+        if _fields(a) != _fields(b) or len(kids_a) != len(kids_b):
+            return False
+        stack.extend(zip(kids_a, kids_b))
+    return True
+
+
+def _node_hash(self: Node) -> int:
+    hashes: dict[int, int] = {}  # id(composite) -> its hash, for this call
+    stack: list[tuple[Node, bool]] = [(self, False)]
+    while stack:
+        node, ready = stack.pop()
+        if id(node) in hashes:
+            continue
+        kids = children(node)
+        if not ready:
+            stack.append((node, True))
+            stack.extend((k, False) for k in kids if _is_composite(k))
+            continue
+        kid_hashes = tuple(hashes[id(k)] if _is_composite(k) else hash(k) for k in kids)
+        hashes[id(node)] = hash((type(node).__name__, _fields(node), kid_hashes))
+    return hashes[id(self)]
+
+
+def _node_repr(self: Node) -> str:
+    """What the dataclass `__repr__` gives, e.g.
+    ``Inverter(child=Condition(id='c', ports=(), link=None), name=None)``."""
+    out: list[str] = []
+    stack: list[tuple[bool, object]] = [(False, self)]  # (is text, text or node)
+    while stack:
+        is_text, item = stack.pop()
+        if is_text:
+            out.append(item)
+            continue
+        if not _is_composite(item):
+            out.append(repr(item))
+            continue
+        name = type(item).__qualname__
+        parts: list[tuple[bool, object]]
+        if isinstance(item, (Sequence, Fallback)):
+            parts = [(True, f"{name}(children=(")]
+            for i, kid in enumerate(item.children):
+                if i:
+                    parts.append((True, ", "))
+                parts.append((False, kid))
+            if len(item.children) == 1:
+                parts.append((True, ","))
+            parts.append((True, f"), reactive={item.reactive!r}, name={item.name!r})"))
+        elif isinstance(item, RetryUntilSuccessful):
+            parts = [(True, f"{name}(child="), (False, item.child),
+                     (True, f", num_attempts={item.num_attempts!r}, name={item.name!r})")]
+        else:
+            parts = [(True, f"{name}(child="), (False, item.child), (True, f", name={item.name!r})")]
+        stack.extend(reversed(parts))
+    return "".join(out)
+
 
 def _check_leaf(node: Condition | Action) -> None:
     if not is_leaf_id(node.id):
@@ -243,6 +331,10 @@ class Sequence:
     def __post_init__(self) -> None:
         _check_children(self)
 
+    __eq__ = _node_eq
+    __hash__ = _node_hash
+    __repr__ = _node_repr
+
 
 @dataclass(frozen=True, slots=True)
 class Fallback:
@@ -252,6 +344,10 @@ class Fallback:
 
     def __post_init__(self) -> None:
         _check_children(self)
+
+    __eq__ = _node_eq
+    __hash__ = _node_hash
+    __repr__ = _node_repr
 
 
 @dataclass(frozen=True, slots=True)
@@ -264,11 +360,19 @@ class RetryUntilSuccessful:
         if not isinstance(self.num_attempts, int) or not (self.num_attempts >= 1 or self.num_attempts == -1):
             raise ValueError(f"num_attempts must be >= 1 or -1, not {self.num_attempts!r}")
 
+    __eq__ = _node_eq
+    __hash__ = _node_hash
+    __repr__ = _node_repr
+
 
 @dataclass(frozen=True, slots=True)
 class Inverter:
     child: Node
     name: str | None = None
+
+    __eq__ = _node_eq
+    __hash__ = _node_hash
+    __repr__ = _node_repr
 
 
 Leaf = Condition | Action
@@ -326,6 +430,19 @@ def walk(tree: Tree | Node) -> Iterator[tuple[str, Node]]:
         path, node = stack.pop()
         yield path, node
         stack.extend(reversed(child_paths(path, node)))
+
+
+def iter_nodes(tree: Tree | Node) -> Iterator[Node]:
+    """Every node in `walk`'s order, without the paths.
+
+    A path is as long as the node is deep, so the paths of a tree thousands of
+    levels deep (a long plan's chain of PPAs) take time and memory that grow
+    with the square of the depth; what does not need them walks with this."""
+    stack = [tree.root if isinstance(tree, Tree) else tree]
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(reversed(children(node)))
 
 
 def child_paths(path: str, node: Node) -> list[tuple[str, Node]]:

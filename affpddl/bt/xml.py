@@ -45,6 +45,7 @@ no '*' (see `model.is_leaf_id`), so the link is whatever follows the first
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 
 from affpddl.bt import model as m
@@ -82,18 +83,21 @@ def nodes_model(tree: m.Tree) -> list[tuple[str, str, tuple[str, ...]]]:
     Raises ValueError when an ID is used both as a Condition and as an Action,
     or with two different sets of ports: BT.CPP registers one node type per ID.
     """
-    seen: dict[str, tuple[str, tuple[str, ...], str]] = {}
-    for path, node in m.walk(tree):
+    # The nodes in `model.walk`'s order, by number; the paths (as long as the
+    # tree is deep) are made only for the error message.
+    seen: dict[str, tuple[str, tuple[str, ...], int]] = {}
+    for index, node in enumerate(m.iter_nodes(tree)):
         if not isinstance(node, m.LEAVES):
             continue
         entry = (type(node).__name__, tuple(sorted(k for k, _ in node.ports)))
         if node.id in seen and seen[node.id][:2] != entry:
-            kind, ports, where = seen[node.id]
+            kind, ports, first = seen[node.id]
+            paths = [path for path, _ in itertools.islice(m.walk(tree), index + 1)]
             raise ValueError(
-                f"node ID {node.id!r} is a {kind} with ports {list(ports)} at {where} "
-                f"but a {entry[0]} with ports {list(entry[1])} at {path}"
+                f"node ID {node.id!r} is a {kind} with ports {list(ports)} at {paths[first]} "
+                f"but a {entry[0]} with ports {list(entry[1])} at {paths[index]}"
             )
-        seen.setdefault(node.id, (*entry, path))
+        seen.setdefault(node.id, (*entry, index))
     return sorted((kind, node_id, ports) for node_id, (kind, ports, _) in seen.items())
 
 
@@ -102,19 +106,39 @@ def _tag(name: str, attributes: Attributes, close: bool) -> str:
     return f"<{name}{attrs}{'/' if close else ''}>"
 
 
-def _node(node: m.Node, path: str, depth: int, leaf_attrs: Callable[[str, m.Leaf], Attributes], out: list[str]):
-    pad = "  " * depth
-    if isinstance(node, m.LEAVES):
-        out.append(pad + _tag(node.id, leaf_attrs(path, node), close=True))
-        return
-    attrs: Attributes = [("name", node.name)] if node.name is not None else []
-    if isinstance(node, m.RetryUntilSuccessful):
-        attrs.append(("num_attempts", str(node.num_attempts)))
-    tag = m.type_name(node)
-    out.append(pad + _tag(tag, attrs, close=False))
-    for child_path, kid in m.child_paths(path, node):
-        _node(kid, child_path, depth + 1, leaf_attrs, out)
-    out.append(f"{pad}</{tag}>")
+def _write_tree(
+    root: m.Node, depth: int, leaf_attrs: Callable[[str, m.Leaf], Attributes] | None, out: list[str]
+) -> None:
+    """The elements of the tree under `root`, `depth` levels indented, with an
+    explicit stack (a long plan's tree is thousands of levels deep).  Without
+    `leaf_attrs` a leaf's attributes are `leaf_attributes(leaf)`, and no path is
+    made: a path is as long as the node is deep."""
+    # Items: (node, the parent's path, the node's suffix to it, depth), or a closing tag.
+    stack: list[tuple[m.Node, str, str, int] | str] = [(root, "", m.label(root), depth)]
+    with_paths = leaf_attrs is not None
+    while stack:
+        item = stack.pop()
+        if isinstance(item, str):
+            out.append(item)
+            continue
+        node, parent_path, suffix, level = item
+        path = parent_path + suffix if with_paths else ""
+        pad = "  " * level
+        if isinstance(node, m.LEAVES):
+            attrs = leaf_attrs(path, node) if with_paths else leaf_attributes(node)
+            out.append(pad + _tag(node.id, attrs, close=True))
+            continue
+        attrs = [("name", node.name)] if node.name is not None else []
+        if isinstance(node, m.RetryUntilSuccessful):
+            attrs.append(("num_attempts", str(node.num_attempts)))
+        tag = m.type_name(node)
+        out.append(pad + _tag(tag, attrs, close=False))
+        stack.append(f"{pad}</{tag}>")
+        if with_paths:
+            kids = [(kid, path, kid_suffix, level + 1) for kid_suffix, kid in m.child_paths("", node)]
+        else:
+            kids = [(kid, "", "", level + 1) for kid in m.children(node)]
+        stack.extend(reversed(kids))
 
 
 def render(
@@ -125,13 +149,12 @@ def render(
 ) -> str:
     """The XML of `tree`; `leaf_attrs(path, leaf)` gives each custom leaf's
     attributes (by default `leaf_attributes(leaf)`), paths as in `model.walk`."""
-    attrs_of = leaf_attrs or (lambda _path, leaf: leaf_attributes(leaf))
     out = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         _tag("root", [("BTCPP_format", "4"), ("main_tree_to_execute", tree.id)], close=False),
         "  " + _tag("BehaviorTree", [("ID", tree.id)], close=False),
     ]
-    _node(tree.root, m.label(tree.root), 2, attrs_of, out)
+    _write_tree(tree.root, 2, leaf_attrs, out)
     out.append("  </BehaviorTree>")
     if with_nodes_model:
         out.append("  <TreeNodesModel>")  # never empty: every tree has a leaf

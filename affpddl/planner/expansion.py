@@ -161,6 +161,9 @@ class Expander:
 
     # --------------------------------------------------------- evaluation --
     def holds(self, atom: m.Atom, state: State) -> bool:
+        # The deadline, checked here too: one expansion may evaluate dozens of geometric predicates.
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise SearchLimit(f"the time limit ({self.timeout:g} s) was reached", self.stats)
         att = self.domain.attachments.get(atom.predicate.lower())
         if att is not None:
             return self.backend.evaluate(att.evaluator, atom.args, state)

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from affpddl.bt import tick
-from affpddl.bt.model import Action, Condition, Inverter, Node, Sequence, Tree, leaf_ids, port_names, ppa
+from affpddl.bt.model import Action, Condition, Inverter, Node, Sequence, Tree, iter_nodes, leaf_ids, port_names, ppa
 from affpddl.model import model as m
 from affpddl.planner.regression import Step
 from affpddl.planner.task import GroundAction, GroundTask, atom_of, is_negative
@@ -92,8 +92,16 @@ def tick_order(plan_tree: PlanTree, task: GroundTask, max_ticks: int | None = No
     """Tick the tree against the model from the initial state: the root's final
     status and the ground actions in the order they ran."""
 
+    # id(leaf) -> its atom, for every condition leaf of the tree: the ticker asks about n^2/2 times
+    # for an n-step plan (every tick checks the postconditions from the root down).
+    atoms = {
+        id(leaf): atom_of(plan_tree.conditions[(leaf.id, leaf.ports)])
+        for leaf in iter_nodes(plan_tree.tree)
+        if isinstance(leaf, Condition) and (leaf.id, leaf.ports) in plan_tree.conditions
+    }
+
     def condition_fn(leaf: Condition, state: frozenset[int]) -> bool:
-        return atom_of(plan_tree.conditions[(leaf.id, leaf.ports)]) in state
+        return atoms[id(leaf)] in state
 
     def action_fn(leaf: Action, state: frozenset[int]):
         action = plan_tree.actions[(leaf.id, leaf.ports)]
@@ -107,6 +115,7 @@ def tick_order(plan_tree: PlanTree, task: GroundTask, max_ticks: int | None = No
         return frozenset(new)
 
     limit = max_ticks if max_ticks is not None else 4 * len(plan_tree.actions) + 8
-    outcome = tick.run(plan_tree.tree, condition_fn, action_fn, frozenset(task.init), limit)
+    # No events: only the order of the actions is wanted, and a long plan's tree is deep (long paths).
+    outcome = tick.run(plan_tree.tree, condition_fn, action_fn, frozenset(task.init), limit, events=False)
     executed = [plan_tree.actions[(leaf.id, leaf.ports)] for leaf in outcome.executed]
     return outcome.status.name, executed
