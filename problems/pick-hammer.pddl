@@ -11,9 +11,9 @@
     (robot fetch :model fetch :base (0 0 0) :joints ((torso_lift_joint 0.2)))
     (obstacle table :shape (box 1.2 1.2 0.75) :pose (1.0 0 0.375))
     ; a channel 0.32 m wide, its far end beyond the robot's reach
-    (obstacle wall-left :shape (box 0.50 0.01 0.06) :pose (1.20 0.165 0.78))
-    (obstacle wall-right :shape (box 0.50 0.01 0.06) :pose (1.20 -0.165 0.78))
-    (body can :shape (cylinder 0.033 0.122) :pose (1.25 0 0.811) :mass 0.3
+    (obstacle wall-left :shape (box 0.40 0.01 0.06) :pose (1.10 0.165 0.78))
+    (obstacle wall-right :shape (box 0.40 0.01 0.06) :pose (1.10 -0.165 0.78))
+    (body can :shape (cylinder 0.033 0.122) :pose (1.02 0 0.811) :mass 0.3
           :properties ((rigidity true)))
     ; a claw hammer: handle 0.300 × 0.032 × 0.025; head: neck, striking face, claw yawed 25° back
     (body hammer
@@ -21,4 +21,4 @@
                            (part (box 0.030 0.070 0.025) :pose (0.315 0 0))
                            (part (cylinder 0.015 0.030) :pose (0.315 0.050 0 1.5708 0 0))
                            (part (box 0.022 0.055 0.012) :pose (0.300 -0.060 0 0 0 0.436)))
-          :pose (0.45 0.30 0.7625) :mass 0.6 :properties ((rigidity true)))))
+          :pose (0.45 0.30 0.765) :mass 0.6 :properties ((rigidity true)))))

@@ -23,5 +23,5 @@
                            (part (box 0.030 0.070 0.025) :pose (0.315 0 0))
                            (part (cylinder 0.015 0.030) :pose (0.315 0.050 0 1.5708 0 0))
                            (part (box 0.022 0.055 0.012) :pose (0.300 -0.060 0 0 0 0.436)))
-          :pose (0.45 -0.30 0.7625) :mass 0.6 :properties ((rigidity true)))
+          :pose (0.45 -0.30 0.765) :mass 0.6 :properties ((rigidity true)))
     (region aside :shape (box 0.12 0.12 0.12) :pose (1.02 0.30 0.811))))

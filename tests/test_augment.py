@@ -8,6 +8,8 @@ RobotModel.ik (not augment's solver), collision claims are re-checked with coal 
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import numpy as np
@@ -140,7 +142,8 @@ def test_prototype_length_is_the_geometric_minimum_and_monotone(free):
     xs = [1.15, 1.25, 1.40, 1.60]
     protos = [prototype(free, [T(x, 0.0, CAN_Z)]) for x in xs]
     lengths = [p.length for p in protos]
-    assert all(p.converged and p.directions == (1, -1, 0) for p in protos)
+    # in free space nothing narrows the link: the width is no requirement (d_w = 0)
+    assert all(p.converged and p.directions == (1, 0, 0) for p in protos)
     assert all(b > a + 0.05 for a, b in zip(lengths, lengths[1:]))  # monotone in the distance
     for x, p in zip(xs, protos):
         assert abs(p.length - (x - reach)) < 0.02, (x, p.length, x - reach)
@@ -269,10 +272,12 @@ def test_a_hook_pulls_a_straight_stick_does_not(tools, protos):
 
 def test_too_thick_no_flat_end_and_not_rigid(tools, protos):
     ch = protos["channel"]
-    mesh, d = tools["board"]  # 0.12 m wide
-    v = judge(d, ch, rigid=True, mesh=mesh)
+    mesh, d = tools["board"]  # 0.12 m wide, thin: it may pass edge-on, so its thinnest extent is what counts
+    assert judge(d, ch, rigid=True, mesh=mesh).accepted
+    narrow = dataclasses.replace(ch, width=0.005)
+    v = judge(d, narrow, rigid=True, mesh=mesh)
     assert not v.accepted
-    assert f"too thick: 0.122 m across, the prototype allows at most {ch.width:.3f} m" in v.reasons[0]
+    assert "at its thinnest (0.122 m across), the prototype allows at most 0.005 m" in v.reasons[0]
     assert judge(d, protos["far"], rigid=True, mesh=mesh).accepted  # in free space it is fine
     mesh, d = tools["rod"]
     v = judge(d, ch, rigid=True, mesh=mesh)

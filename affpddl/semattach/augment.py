@@ -765,7 +765,8 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
             if not ok:
                 converged = False
                 reasons.append(why)
-    d_w = -1
+    # the width is a requirement (d_w = -1) only where the scene narrows the link; in the open it is not
+    d_w = -1 if hits else 0
     if hits:
         names = ", ".join(sorted({h for h, _ in hits}))
         reasons.append(f"width ≤ {w:.3f} m: the link along Δl = {dl_final:.2f} m must clear {names} "
@@ -1128,8 +1129,8 @@ def _side_uses(geo: "_Geometry | None", descriptor: ToolDescriptor, sign: int, r
                 a, b = sorted((proto.width, proto.height))
                 tn, tx = dims_at(ts[k])
                 wide_ok[k] = tn <= a + 1e-9 and tx <= b + 1e-9
-            else:
-                wide_ok[k] = across[k] <= proto.width + 1e-9
+            else:  # the thinnest extent must fit (a flat tool may pass edge-on; see judge)
+                wide_ok[k] = dims_at(ts[k])[0] <= proto.width + 1e-9
     ok = fits & long_enough & wide_ok
     blockers: list[str] = []
     uses: list[Use] = []
@@ -1177,8 +1178,8 @@ def _side_uses(geo: "_Geometry | None", descriptor: ToolDescriptor, sign: int, r
             blockers.append(f"{pre}: too thick: {tn:.3f} × {tx:.3f} m across, the prototype allows at most "
                             f"{a:.3f} × {b:.3f} m")
         else:
-            blockers.append(f"{pre}: too thick: {across[k]:.3f} m across, the prototype allows at most "
-                            f"{proto.width:.3f} m")
+            blockers.append(f"{pre}: too thick: {dims_at(ts[k])[0]:.3f} m at its thinnest ({across[k]:.3f} m "
+                            f"across), the prototype allows at most {proto.width:.3f} m")
         return uses, blockers
     # contiguous runs of admissible stations: one use each
     runs, k = [], 0
@@ -1276,7 +1277,10 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
             pt = np.asarray(h.region.centre, float)
             if geo is not None:
                 c_rear = geo.axis_point()
-                mid = geo.section((s_lo + s_hi) / 2)  # the shaft's surface along u
+                # the shaft's surface along u, a quarter of the length from the end opposite the hook (the middle
+                # may already be inside a wide hook part, such as a skillet's pan)
+                rear_q = s_lo + 0.25 * (s_hi - s_lo) if h.sign > 0 else s_hi - 0.25 * (s_hi - s_lo)
+                mid = geo.section(rear_q)
                 shaft_u = float(np.max(geo.lateral(mid, c_rear) @ u)) if len(mid) else 0.0
                 lat = geo.lateral(geo.V, c_rear) @ u
                 sel = geo.V[lat >= shaft_u + 0.5 * h.reach]
@@ -1322,13 +1326,11 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
             ahead1 = s_c - (1e-3 if kind == "hook" else 0.0)  # a hook: up to its inner face
             ahead0 = min(rear + gs.tip_offset, ahead1)
             across = geo.radial_max(line, sign * ahead0, sign * ahead1)
-            box_dims = None
-            if proto.link == "box":
-                t_max, t_min = 0.0, 0.0
-                for x in np.linspace(ahead0, ahead1, 8):
-                    tn, _, tx = geo.widths(sign * x, line)
-                    t_min, t_max = max(t_min, tn), max(t_max, tx)
-                box_dims = (t_min, t_max)
+            t_max, t_min = 0.0, 0.0
+            for x in np.linspace(ahead0, ahead1, 8):
+                tn, _, tx = geo.widths(sign * x, line)
+                t_min, t_max = max(t_min, tn), max(t_max, tx)
+            box_dims = (t_min, t_max)
             p_lo = line + (rear - float(line @ ax)) * ax
         else:
             grip = min(descriptor.width, descriptor.thickness) if descriptor.thickness > 0 else descriptor.width
@@ -1350,8 +1352,12 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
                 if box_dims[0] > a + 1e-9 or box_dims[1] > b + 1e-9:
                     why.append(f"too thick: {box_dims[0]:.3f} × {box_dims[1]:.3f} m across, the prototype allows "
                                f"at most {a:.3f} × {b:.3f} m")
-            elif across > proto.width + 1e-9:
-                why.append(f"too thick: {across:.3f} m across, the prototype allows at most {proto.width:.3f} m")
+            elif box_dims[0] > proto.width + 1e-9:
+                # the prototype's width is one dimension (thesis: the height is not altered): a flat tool may be
+                # turned to pass edge-on, so its thinnest extent is what must fit; the reach checks with the tool
+                # in the hand decide whether it fits the other way too
+                why.append(f"too thick: {box_dims[0]:.3f} m at its thinnest ({across:.3f} m across), the prototype "
+                           f"allows at most {proto.width:.3f} m")
         if why:
             blockers.extend(f"{label}: {w}" for w in why)
             uses.extend(su)

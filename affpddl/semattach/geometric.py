@@ -49,7 +49,9 @@ SAMPLES = 6  # candidate values a sampler returns
 REBASE_TOL = 1e-3  # m (and rad, roughly): an observed pose this close to the known one is the same
 COMFORT = 0.8  # m, horizontal distance from the arm's first joint that the hand reaches in most orientations
 HEIGHTS = (0.35, 0.6, 0.85)  # contact heights, as fractions of the body's height
+EDGE = 0.02  # m: a pull's contact may be this far beside the body's centre line (taking it by its edge)
 PITCHES = (0.0, math.radians(25.0), math.radians(45.0))  # the end effector level, and pointing down at the contact
+PROTOTYPE_PITCHES = (1, 2, 0)  # the order in which the prototype tries them (indices into PITCHES)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -107,7 +109,7 @@ class GeometricBackend:
         self._memo: dict = {}
         self._placed: tuple | None = None
         self._attached: tuple | None = None
-        self._unreached: dict[tuple, tuple] = {}  # targets the bare gripper missed, in the order met
+        self._task_state: State | None = None  # the state the prototype's targets are read in
 
     # ------------------------------------------------------------ the state --
     def rebase(self, poses: dict[str, np.ndarray]) -> None:
@@ -315,22 +317,27 @@ class GeometricBackend:
         return None
 
     def motions(self, body: str, state: State, mode: str) -> list[np.ndarray]:
-        """Horizontal unit directions in which the body may be moved: for a push away from the robot's base,
-        for a pull toward it, and toward every region it has a free straight line to (in that order)."""
+        """Horizontal unit directions in which the body may be moved in this mode: toward every region it has
+        a free straight line to, where that is away from the robot's base for a push and toward it for a
+        pull; when it has a free line to no region at all, away from the base (push) or toward it (pull)."""
         key = ("motions", body, mode, self._situation(state))
         if key in self._memo:
             return self._memo[key]
         T = self.pose_of(body, state)
         d = self.radial(T[:3, 3])
-        out = [d if mode == PUSH else -d]
+        out: list[np.ndarray] = []
+        lines = 0
         for name in self.world.regions:
             if self._object_at_pose(body, name, state) or not self._straight_line_exists(body, name, state):
                 continue
+            lines += 1
             u = self.target_pose(body, name, state)[:3, 3] - T[:3, 3]
             u[2] = 0.0
             u = _unit(u)
             if (u @ d > 0) == (mode == PUSH) and all(float(u @ v) < 0.98 for v in out):
                 out.append(u)
+        if not lines:
+            out.append(d if mode == PUSH else -d)
         self._memo[key] = out
         return out
 
@@ -363,11 +370,16 @@ class GeometricBackend:
         out = []
         for direction in (self.motions(body, state, mode) if directions is None else directions):
             point = self.contact_point(body, T, direction)
+            side = np.array([-direction[1], direction[0], 0.0])
+            # a hook may take the body by its edge, so that the shaft passes beside it
+            shifts = (0.0,) if mode == PUSH else (0.0, EDGE, -EDGE)
             for pitch in PITCHES:
                 x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
-                for z in heights:
-                    for roll in rolls:
-                        out.append(frame_along(np.array([point[0], point[1], z]), x, roll))
+                for shift in shifts:
+                    for z in heights:
+                        for roll in rolls:
+                            c = point + side * shift
+                            out.append(frame_along(np.array([c[0], c[1], z]), x, roll))
         return out
 
     def gripper_contacts(self, mode: str) -> list[np.ndarray]:
@@ -413,17 +425,17 @@ class GeometricBackend:
 
     def _modes(self, robot: str, state: State) -> list[str]:
         tool = self.held_tool(robot, state)
-        if tool is None:
-            return [GRASP, PUSH]
+        if tool is None:  # the bare hand reaches an object when it can grasp it (and so also push it)
+            return [GRASP]
         held = self.tool_in_hand(tool, state)
         return [] if held is None else [m for m in (PUSH, PULL) if held.contacts.get(m)]
 
     def _can_reach_object(self, body: str, robot: str, state: State) -> bool:
+        if self._task_state is None and self.held_tool(robot, state) is None:
+            self._task_state = state
         if self.is_held(body, state) or body not in self.world.solids:
             return False
         ok = any(self.reach_solution(body, robot, state, mode) is not None for mode in self._modes(robot, state))
-        if not ok and self.held_tool(robot, state) is None and (not self.focus or body in self.focus):
-            self._record_unreached(body, None, state)
         return ok
 
     def pose_point(self, where: str) -> np.ndarray | None:
@@ -438,7 +450,7 @@ class GeometricBackend:
         that is not there yet, then from the robot's base (a push) or toward it (a pull)."""
         d = self.radial(point)
         found = []
-        for body in self.world.bodies:
+        for body in (self.focus or self.world.bodies):  # the task's bodies are the ones that move
             if self.is_held(body, state):
                 continue
             T = self.pose_of(body, state)
@@ -450,8 +462,10 @@ class GeometricBackend:
             end = T.copy()
             end[:2, 3] = np.asarray(point)[:2]
             u = _unit(u)
-            if (u @ d > 0) == (mode == PUSH) and self.world.sweep_free(body, T, end, self.poses(state)):
+            if self.world.sweep_free(body, T, end, self.poses(state)):
                 found.append((dist, body, u))
+        # the nearest body with a free line arrives there; a push can only bring it away from the robot, a
+        # pull only toward it (pose_solution refuses the other); with no such body, the point itself
         return [(b, u) for _, b, u in sorted(found, key=lambda f: f[:2])] + [(None, d if mode == PUSH else -d)]
 
     def pose_solution(self, where: str, robot: str, state: State, mode: str):
@@ -467,6 +481,9 @@ class GeometricBackend:
         if key in self._memo:
             return self._memo[key]
         body, direction = self.arrivals(point, state, mode)[0]
+        if body is not None and (float(direction @ self.radial(point)) > 0) != (mode == PUSH):
+            self._memo[key] = None  # this mode cannot bring that body here
+            return None
         self._with_tool(tool, state, mode)
         if body is not None:
             arrived = state.with_values({(body, POSE): where})
@@ -483,16 +500,16 @@ class GeometricBackend:
 
     def _can_reach_pose(self, where: str, robot: str, state: State) -> bool:
         """The end effector's contact can be at the region's centre (or a sampled pose), in one of its modes."""
-        ok = any(self.pose_solution(where, robot, state, mode) is not None for mode in self._modes(robot, state))
-        if not ok and self.held_tool(robot, state) is None and self.pose_point(where) is not None:
-            self._record_unreached(None, self.pose_point(where), state)
-        return ok
+        modes = [PUSH] if self.held_tool(robot, state) is None else self._modes(robot, state)
+        return any(self.pose_solution(where, robot, state, mode) is not None for mode in modes)
 
     # --------------------------------------------------------------- tools --
     def _has_hook(self, robot: str, state: State) -> bool:
         return PULL in self._modes(robot, state)
 
     def _has_flat_end(self, robot: str, state: State) -> bool:
+        if self.held_tool(robot, state) is None:
+            return True  # the closed fingertips push
         return PUSH in self._modes(robot, state)
 
     def _has_sharp_end(self, robot: str, state: State) -> bool:
@@ -507,33 +524,38 @@ class GeometricBackend:
         return describe_tool(solid.mesh)
 
     # ------------------------------------------------------------ Augment --
-    def _record_unreached(self, body: str | None, point, state: State) -> None:
-        """A target the bare gripper failed to reach: what the tool prototype must reach (thesis §5.1.1)."""
-        key = (body, None if point is None else tuple(np.round(point, 4)), self._situation(state))
-        if key not in self._unreached:
-            self._unreached[key] = (body, point, state)
-
     def prototype_targets(self, mode: str) -> list[list[np.ndarray]]:
-        """Target sets for the prototype of a mode, one per pitch (PITCHES): over every target the bare
-        gripper failed to reach, the frame of its first motion at its middle height."""
+        """The poses the prototype must reach (the thesis's P), one set per pitch (PITCHES): for each of the
+        task's bodies (the goal's), its engage frame for its first motion in this mode, and for each region
+        the contact behind the body arriving there; both at the body's middle height."""
         sets: list[list[np.ndarray]] = [[] for _ in PITCHES]
-        for body, point, state in self._unreached.values():
-            for k, pitch in enumerate(PITCHES):
-                if body is not None:
-                    T = self.pose_of(body, state)
-                    direction = self.motions(body, state, mode)[0]
-                    c = self.contact_point(body, T, direction)
-                    V = np.asarray(self.world.placed_mesh(body, T).vertices)
-                    c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
-                else:  # where the contact is when the arriving body is at the point
-                    arriving, direction = self.arrivals(point, state, mode)[0]
-                    c = np.asarray(point, dtype=float).copy()
-                    if arriving is not None:
-                        T = self.pose_of(arriving, state).copy()
-                        T[:2, 3] = c[:2]
-                        c = self.contact_point(arriving, T, direction)
-                        V = np.asarray(self.world.placed_mesh(arriving, T).vertices)
-                        c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
+        state = self._task_state
+        if state is None:
+            return []
+        for k, pitch in enumerate(PITCHES):
+            for body in self.focus:
+                if self.is_held(body, state):
+                    continue
+                T = self.pose_of(body, state)
+                motions = self.motions(body, state, mode)
+                if not motions:
+                    continue  # this mode moves the body nowhere the task wants it
+                direction = motions[0]
+                c = self.contact_point(body, T, direction)
+                V = np.asarray(self.world.placed_mesh(body, T).vertices)
+                c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
+                x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+                sets[k].append(frame_along(c, x))
+            for name in self.world.regions:
+                point = self.pose_point(name)
+                arriving, direction = self.arrivals(point, state, mode)[0]
+                if arriving is None or (float(direction @ self.radial(point)) > 0) != (mode == PUSH):
+                    continue  # no body of the task can arrive there in this mode
+                T = self.pose_of(arriving, state).copy()
+                T[:2, 3] = point[:2]
+                c = self.contact_point(arriving, T, direction)
+                V = np.asarray(self.world.placed_mesh(arriving, T).vertices)
+                c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
                 x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
                 sets[k].append(frame_along(c, x))
         return [ts for ts in sets if ts]
@@ -543,21 +565,29 @@ class GeometricBackend:
         from affpddl.semattach import augment
 
         targets = self.prototype_targets(mode)
-        key = ("proto", mode, tuple(tuple(np.round(T, 4).ravel()) for ts in targets for T in ts))
+        key = self._proto_key(mode, targets)
+        if not targets:
+            return None
         if key in self._memo:
             return self._memo[key]
         self._with_tool(None, None)
         best = None
-        for ts in targets:
+        for k in PROTOTYPE_PITCHES:  # the least demanding variant: a tool needs to fit one way of reaching
+            if k >= len(targets):
+                continue
             # the added link must clear the environment (obstacles), not the movable bodies (the thesis:
             # "the collision depth between the augmented tool and the environment")
-            proto = augment.prototype(self.robot, ts, contact=CONTACT[mode], exclude=self._body_pieces())
+            proto = augment.prototype(self.robot, targets[k], contact=CONTACT[mode], exclude=self._body_pieces())
             if best is None or (proto.converged, -proto.needed) > (best.converged, -best.needed):
                 best = proto
         self._memo[key] = best
         if best is not None:
             self._note(f"tool prototype for {mode}: " + "; ".join(best.reasons))
         return best
+
+    def _proto_key(self, mode: str, targets=None) -> tuple:
+        targets = self.prototype_targets(mode) if targets is None else targets
+        return ("proto", mode, tuple(tuple(np.round(T, 4).ravel()) for ts in targets for T in ts))
 
     def _body_pieces(self) -> tuple[str, ...]:
         return tuple(self.robot.geom.geometryObjects[gid].name for body in self.world.bodies
@@ -574,16 +604,26 @@ class GeometricBackend:
 
         solid = self.world.solids[tool]
         where = self.pose_of(tool, state) if state is not None else self.base_poses[tool]
-        key = ("held", tool, tuple(np.round(where, 4).ravel()), tuple(self._unreached))
+        key = ("held", tool, tuple(np.round(where, 4).ravel()),
+               tuple(self._proto_key(m) for m in (PUSH, PULL)))
         if key in self._memo:
             return self._memo[key]
         held = HeldTool(tool, {}, {})
-        descriptor = self.describe(tool)
         rigid = {"true": True, "false": False}.get(str(solid.properties.get("rigidity", "")).lower())
+        extent = float(max(solid.mesh.bounding_box_oriented.primitive.extents))
         for mode in (PUSH, PULL):
             proto = self.prototype(mode)
             if proto is None:
                 continue
+            # cheap screens before any shape analysis: not rigid, or shorter than the lever the prototype needs
+            if rigid is False:
+                self._note(f"{tool} for {mode}: rejected: not rigid (given), the prototype is rigid")
+                continue
+            if extent < proto.lever:
+                self._note(f"{tool} for {mode}: rejected: too short: {extent:.3f} m long in all, the prototype "
+                           f"needs {proto.lever:.3f} m from a grasp to the contact")
+                continue
+            descriptor = self.describe(tool)
             verdict = augment.judge(descriptor, proto, rigid=rigid, mesh=solid.mesh)
             self._note(f"{tool} for {mode}: " + "; ".join(verdict.reasons))
             if not verdict.accepted:

@@ -35,9 +35,10 @@ from affpddl.semattach.geometric import GRASP, POSE, PULL, PUSH, GeometricBacken
 from affpddl.semattach.motion import plan_path
 
 APPROACH = 0.08  # m: pre-grasp offset
+CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
 APPROACHES = (0.08, 0.13, 0.18)  # m: pre-engage offsets tried (a tool threaded through a slot needs more)
 RETREAT = 0.08
-LIFT = 0.08
+LIFT = 0.15
 OVERSHOOT = 0.01  # m pushed beyond the target along the stroke
 
 
@@ -212,6 +213,7 @@ class Executor:
         """Move (through home) to the first collision-free pose APPROACH away from G along one of `offsets`,
         then along the straight line to G."""
         self.backend.place(state, ignore=ignore)
+        unreachable = False
         for distance in APPROACHES:
             for v in offsets:
                 pre = G.copy()
@@ -220,12 +222,21 @@ class Executor:
                 if not res.success:
                     continue
                 path = plan_path(self.robot, self.q_now(), res.q)
+                if path is None:  # through a carrying pose high above the approach pose
+                    above = pre.copy()
+                    above[2, 3] += CARRY
+                    up = self.robot.ik(above, res.q, collision_free=True)
+                    first = plan_path(self.robot, self.q_now(), up.q) if up.success else None
+                    second = plan_path(self.robot, up.q, res.q) if first is not None else None
+                    path = first + second[1:] if second is not None else None
                 if path is None:
+                    unreachable = True
                     continue
                 if self.sim.move_arm([self.angles(x) for x in path[1:]]) and self.line(G):
                     return True
                 return False
-        self.sim.last_failure = "no collision-free approach pose"
+        self.sim.last_failure = ("no collision-free path to an approach pose" if unreachable
+                                 else "no collision-free approach pose")
         return False
 
     def release(self, body: str) -> bool:
@@ -243,22 +254,28 @@ class Executor:
         robot = self.backend.robot_name
         start = self.sim.body_pose(body)[:3, 3]
         goal = self.backend.target_pose(body, target, state)[:3, 3]
-        stroke = self._matched_stroke(body, target, state, mode, start, goal)
-        if stroke is None:
-            sol = self.backend.reach_solution(body, robot, state, mode)
-            if sol is None:
-                return False
+        candidates = []
+        matched = self._matched_stroke(body, target, state, mode, start, goal)
+        if matched is not None:
+            candidates.append(matched)
+        sol = self.backend.reach_solution(body, robot, state, mode)
+        if sol is not None:
             q, C, F = sol
-            G, G_end = F @ np.linalg.inv(C), None
-        else:
-            q, C, F, G, G_end = stroke
-        d = F[:3, 0].copy()
-        d[2] = 0.0
-        d /= np.linalg.norm(d)
-        # approach: a push from behind the contact, a pull (a hook behind the body) from above
+            candidates.append((q, C, F, F @ np.linalg.inv(C), None))
         up = np.array([0.0, 0.0, 1.0])
-        offsets = ([-F[:3, 0], -d + 0.5 * up, up] if mode == PUSH else [up, up - 0.5 * d])
-        if not self.approach(G, q, offsets, state):
+        for q, C, F, G, G_end in candidates:  # the stroke the planner checked first, then the engage it checked
+            d = F[:3, 0].copy()
+            d[2] = 0.0
+            d /= np.linalg.norm(d)
+            # approach: a push from behind the contact; a pull (a hook behind the body) from above or the side
+            side = np.array([-d[1], d[0], 0.0])
+            offsets = ([-F[:3, 0], -d + 0.5 * up, up] if mode == PUSH
+                       else [up, up - 0.5 * d, side, -side, up + side, up - side])
+            if self.approach(G, q, offsets, state):
+                break
+            if not str(self.sim.last_failure).startswith("no collision-free"):
+                return False  # it moved and failed: do not try another way from wherever it is now
+        else:
             return False
         distance = float((goal - start) @ d) + OVERSHOOT
         end = G.copy()
