@@ -10,10 +10,10 @@
   (:scene
     (robot fetch :model fetch :base (0 0 0) :joints ((torso_lift_joint 0.2)))
     (obstacle table :shape (box 1.2 1.2 0.75) :pose (1.0 0 0.375))
-    ; a channel 0.32 m wide, its far end beyond the robot's reach
-    (obstacle wall-left :shape (box 0.40 0.01 0.06) :pose (1.10 0.165 0.78))
-    (obstacle wall-right :shape (box 0.40 0.01 0.06) :pose (1.10 -0.165 0.78))
-    (body can :shape (cylinder 0.033 0.122) :pose (1.02 0 0.811) :mass 0.3
+    ; a narrow channel (0.09 m: the palm does not fit, rolled or not) with low walls
+    (obstacle wall-left :shape (box 0.35 0.01 0.06) :pose (0.975 0.05 0.78))
+    (obstacle wall-right :shape (box 0.35 0.01 0.06) :pose (0.975 -0.05 0.78))
+    (body can :shape (cylinder 0.033 0.122) :pose (0.90 0 0.811) :mass 0.3
           :properties ((rigidity true)))
     ; a claw hammer: handle 0.300 × 0.032 × 0.025; head: neck, striking face, claw yawed 25° back
     (body hammer

@@ -11,11 +11,11 @@
   (:scene
     (robot fetch :model fetch :base (0 0 0) :joints ((torso_lift_joint 0.2)))
     (obstacle table :shape (box 1.2 1.2 0.75) :pose (1.0 0 0.375))
-    ; a dead-end channel: closed at its far end, open toward the robot
-    (obstacle wall-left :shape (box 0.40 0.01 0.08) :pose (1.20 0.07 0.79))
-    (obstacle wall-right :shape (box 0.40 0.01 0.08) :pose (1.20 -0.07 0.79))
-    (obstacle wall-end :shape (box 0.01 0.15 0.08) :pose (1.405 0 0.79))
-    (body can :shape (cylinder 0.033 0.122) :pose (1.25 0 0.811) :mass 0.3
+    ; a narrow dead-end channel: closed at its far end, open toward the robot
+    (obstacle wall-left :shape (box 0.35 0.01 0.06) :pose (0.975 0.05 0.78))
+    (obstacle wall-right :shape (box 0.35 0.01 0.06) :pose (0.975 -0.05 0.78))
+    (obstacle wall-end :shape (box 0.01 0.11 0.06) :pose (1.155 0 0.78))
+    (body can :shape (cylinder 0.033 0.122) :pose (0.90 0 0.811) :mass 0.3
           :properties ((rigidity true)))
     ; a claw hammer: handle 0.300 × 0.032 × 0.025; head: neck, striking face, claw yawed 25° back
     (body hammer
@@ -24,4 +24,4 @@
                            (part (cylinder 0.015 0.030) :pose (0.315 0.050 0 1.5708 0 0))
                            (part (box 0.022 0.055 0.012) :pose (0.300 -0.060 0 0 0 0.436)))
           :pose (0.45 -0.30 0.765) :mass 0.6 :properties ((rigidity true)))
-    (region aside :shape (box 0.12 0.12 0.12) :pose (1.02 0.30 0.811))))
+    (region aside :shape (box 0.12 0.12 0.12) :pose (0.95 0.30 0.811))))

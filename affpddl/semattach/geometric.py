@@ -27,6 +27,7 @@ is free.  Every answer is memoised by the geometric situation it depends on.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,7 +86,8 @@ class GeometricBackend:
     """The built-in evaluators over one scene.  Deterministic; memoised."""
 
     def __init__(self, scene, base_dir: str | Path | None = None, *, world: World | None = None,
-                 robot: RobotModel | None = None, ik_starts: int = 6, focus: tuple[str, ...] = ()) -> None:
+                 robot: RobotModel | None = None, ik_starts: int = 6, focus: tuple[str, ...] = (),
+                 relaxed: bool = False) -> None:
         if scene is None or scene.robot is None:
             raise ValueError("the problem has no :scene with a robot; the geometric evaluators need one")
         self.scene = scene
@@ -94,6 +96,9 @@ class GeometricBackend:
         self.robot = robot if robot is not None else RobotModel.from_scene(scene.robot, base_dir)
         self.robot.set_margin(CLEARANCE)
         self.ik_starts = ik_starts
+        # relaxed: kinematics without collisions and straight lines through anything (an optimistic,
+        # cheaper answer for a heuristic; never for the plan's own checks)
+        self.relaxed = relaxed
         # the bodies the task is about (those its goal names): the targets the bare gripper misses on them are
         # what a tool must reach (the thesis's P); missing a tool lying on the table is not a reason for a tool
         self.focus = tuple(b for b in focus if b in self.world.bodies)
@@ -107,9 +112,17 @@ class GeometricBackend:
         self.sampled: dict[str, np.ndarray] = {}  # sampled pose name -> 4x4
         self.notes: list[str] = []  # decisions worth explaining (prototype, verdicts), in order, once each
         self._memo: dict = {}
-        self._placed: tuple | None = None
-        self._attached: tuple | None = None
+        # what the shared collision model currently holds (the relaxed view shares it)
+        self._shared: dict = {"placed": None, "attached": None}
         self._task_state: State | None = None  # the state the prototype's targets are read in
+
+    def relaxed_view(self) -> "GeometricBackend":
+        """The same scene answered in relaxed mode (sharing the world, the robot and the shape caches)."""
+        view = copy.copy(self)  # the world, the robot, its placement, the poses and samples are shared
+        view.relaxed = True
+        view._memo = {}
+        view.notes = []
+        return view
 
     # ------------------------------------------------------------ the state --
     def rebase(self, poses: dict[str, np.ndarray]) -> None:
@@ -120,8 +133,8 @@ class GeometricBackend:
             return  # nothing moved: every memoised answer still holds
         self.base_poses.update(new)
         self._memo.clear()  # the targets the bare gripper missed stay: they are the task's (moved with it)
-        self._placed = None
-        self._attached = None
+        self._shared["placed"] = None
+        self._shared["attached"] = None
 
     def pose_of(self, body: str, state: State) -> np.ndarray:
         """The body's 4x4 pose in the predicted state."""
@@ -155,7 +168,7 @@ class GeometricBackend:
     def place(self, state: State, *, ignore: tuple[str, ...] = ()) -> None:
         """Put the collision model in the state: bodies at their poses; held and ignored ones out of the way."""
         key = (self._situation(state), ignore)
-        if key == self._placed:
+        if key == self._shared["placed"]:
             return
         for body in self.world.bodies:
             pose = self.pose_of(body, state)
@@ -164,7 +177,7 @@ class GeometricBackend:
                 pose[2, 3] -= 100.0  # far below the floor: not an obstacle now
             for gid, local in self._pieces[body]:
                 self.robot.set_obstacle_pose(gid, pose @ local)
-        self._placed = key
+        self._shared["placed"] = key
 
     def poses(self, state: State) -> dict[str, np.ndarray]:
         """Every body's pose for the world's queries; a held body is out of the way (with the robot)."""
@@ -235,6 +248,8 @@ class GeometricBackend:
         start, end = self.pose_of(body, state), self.target_pose(body, where, state)
         if end is None:
             return False
+        if self.relaxed:
+            return True
         key = ("line", body, where, self._situation(state))
         if key not in self._memo:
             self._memo[key] = self.world.sweep_free(body, start, end, self.poses(state))
@@ -358,13 +373,22 @@ class GeometricBackend:
         V = np.asarray(self.world.placed_mesh(body, T).vertices)
         lo, hi = float(V[:, 2].min()), float(V[:, 2].max())
         if mode == GRASP:
-            d = self.radial(centre)
-            heights = (round(float(centre[2]), 4), round(max(float(centre[2]), hi - 0.02), 4))
-            side = [frame_along(np.array([centre[0], centre[1], z]), d, roll)
-                    for z in dict.fromkeys(heights) for roll in (0.0, math.pi / 2)]
-            top = [frame_along(np.array([centre[0], centre[1], max(hi - 0.02, lo + FINGERTIP + LIFT + CLEARANCE)]),
-                               (0.0, 0.0, -1.0), roll) for roll in (0.0, math.pi / 2)]
-            return side + top
+            # about the middle of the body's extent, and a quarter of its length to either side along its
+            # longest horizontal direction (a long tool's frame may be at one end; any part may be grasped)
+            mid = (V.min(axis=0) + V.max(axis=0)) / 2
+            flat = V[:, :2] - mid[:2]
+            w, vecs = np.linalg.eigh(flat.T @ flat)
+            along = np.append(vecs[:, -1], 0.0)
+            half = float(np.max(np.abs(flat @ vecs[:, -1])))
+            out = []
+            for shift in (0.0, 0.5 * half, -0.5 * half):
+                c = mid + along * shift
+                d = self.radial(c)
+                zs = dict.fromkeys((round(float(centre[2]), 4), round(max(float(centre[2]), hi - 0.02), 4)))
+                out += [frame_along(np.array([c[0], c[1], z]), d, roll) for z in zs for roll in (0.0, math.pi / 2)]
+                out += [frame_along(np.array([c[0], c[1], max(hi - 0.02, lo + FINGERTIP + LIFT + CLEARANCE)]),
+                                    (0.0, 0.0, -1.0), roll) for roll in (0.0, math.pi / 2)]
+            return out
         heights = tuple(dict.fromkeys(round(lo + f * (hi - lo), 4) for f in HEIGHTS))
         rolls = ROLLS[:2] if mode == PUSH else ROLLS
         out = []
@@ -405,7 +429,7 @@ class GeometricBackend:
                 G = F @ inv
                 if not self.robot.can_possibly_reach(G[:3, 3]):
                     continue  # the cheap screen: outside the arm's reach sphere
-                res = self.robot.ik(G, collision_free=True, starts=self.ik_starts)
+                res = self.robot.ik(G, collision_free=not self.relaxed, starts=self.ik_starts)
                 if res.success:
                     return res.q, C, F
         return None
@@ -653,13 +677,13 @@ class GeometricBackend:
         if held is not None:
             grasp = held.grasps.get(mode) or next(iter(held.grasps.values()))
         key = (tool, id(grasp))
-        if key == self._attached:
+        if key == self._shared["attached"]:
             return
         self.robot.detach()
         if grasp is not None:
             T = grasp.T_tool_in_gripper
             self.robot.attach([(shape, T @ local) for shape, local in self.world.solids[tool].pieces], name="held")
-        self._attached = key
+        self._shared["attached"] = key
 
 
 def _fmt(p) -> str:
