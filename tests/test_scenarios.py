@@ -129,3 +129,54 @@ def test_render_draws_the_prototype_and_the_chosen_tool(tmp_path):
     assert ((image[:, :, 0] > 200) & (image[:, :, 1] < 60) & (image[:, :, 2] < 60)).sum() > 10
     assert ((image[:, :, 1] > 150) & (image[:, :, 0] < 60) & (image[:, :, 2] < 100)).sum() > 10
     assert svg.read_text().startswith("<svg") or "<svg" in svg.read_text()[:200]
+
+
+def _execute_with_the_can_moved_to(x: float, y: float, monkeypatch=None):
+    """Run push-screwdriver in simulation, moving the can to (x, y) right after Augment."""
+    from affpddl.sim.execute import Executor
+    from affpddl.sim.world import SimWorld
+
+    task, _, result = planned("push-screwdriver")
+    problem = ROOT / "problems" / "push-screwdriver.pddl"
+    backend = backend_for(task.domain, task.problem, DOMAIN, problem, False).builtin
+    starts = []
+    if monkeypatch is not None:  # record the state every re-expansion starts from
+        original = Expander.__init__
+
+        def init(self, *a, **k):
+            starts.append(k.get("initial"))
+            original(self, *a, **k)
+
+        monkeypatch.setattr(Expander, "__init__", init)
+
+    def disturb(sim, executed):
+        if executed == 1:
+            T = sim.body_pose("can").copy()
+            T[0, 3], T[1, 3] = x, y
+            sim.set_body_pose("can", T)
+            sim.settle(0.3)
+
+    with SimWorld.from_scene(task.problem.scene, problem.parent) as sim:
+        outcome = Executor(task.domain, task.problem, backend, sim, disturb=disturb).execute(replans=1, first=result)
+        return outcome, [s for s in starts if s is not None], sim.body_pose("can")
+
+
+def test_the_tree_reacts_to_the_can_moved_mid_run():
+    """Moved back along the channel after the grasp: every condition is re-read on the simulated world at the
+    next tick, and the push starts from where the can now is."""
+    outcome, _, can = _execute_with_the_can_moved_to(0.82, 0.0)
+    assert outcome.success and outcome.runs[0].executed == ["augment", "push"]
+    assert 0.92 <= can[0, 3] <= 1.00
+
+
+def test_a_failing_tree_is_re_expanded_from_the_observed_state(monkeypatch):
+    """Moved out of the channel to the robot's side of the barrier: the straight line through the slot is
+    gone, the tree fails, and the task is planned again from the observed state — the screwdriver in the
+    hand, the can where the simulator has it (the plan found there, if any, is run as a new tree)."""
+    outcome, starts, _ = _execute_with_the_can_moved_to(0.62, 0.14, monkeypatch)
+    assert outcome.runs[0].status == "FAILURE"
+    assert starts, "no re-expansion from an observed state"
+    observed = starts[0]
+    assert observed.value("fetch", "eeconfig") == "screwdriver" and observed.value("screwdriver", "boundedness") == "true"
+    assert observed.value("can", "pose") is None  # the can's pose is the simulator's, not a symbolic one
+    assert outcome.reason.startswith("re-planning found no plan") or len(outcome.runs) == 2
