@@ -9,6 +9,12 @@ Overhead rows are (name, wrapped callable, raw callable): the raw callable makes
 (same number of DLS iterations, collision checks and distance queries, as counted by the wrapped call's
 `augment.Stats`) in a bare loop, so the ratio is the wrapper's own cost. Add rows for the geometric evaluators
 to `overhead_rows()` (or append to the list it returns) in the same form; a raw of None prints the time only.
+
+The geometric evaluators' rows (`evaluator_rows`, on problems/push-screwdriver.pddl's scene with
+GeometricBackend(scene, base_dir, focus=("can",))): the wrapped call clears the backend's memo and evaluates; the
+raw side replays the calls into the layer below that one such evaluation made (RobotModel and World methods,
+and the Augment / shape-analysis functions the held-tool cases call), recorded with their arguments by
+`Recorder`.  The table's footnote lists those calls per row.
 """
 
 from __future__ import annotations
@@ -214,6 +220,144 @@ def overhead_rows() -> list[tuple[str, Callable, Callable | None]]:
     Tc = augment._contact_frame(np.asarray(use.point), np.asarray(use.direction))
     rows.append(("tip_frame (no Pinocchio/coal; raw = its one product)", lambda: tip_frame(g),
                  lambda: g.T_tool_in_gripper @ Tc))
+    rows.extend(evaluator_rows())
+    return rows
+
+
+# ------------------------------------------------------------------------------------------------ evaluators
+ROOT = Path(__file__).resolve().parents[1]
+SCENE_DOMAIN, SCENE_PROBLEM = ROOT / "domains" / "tooluse.pddl", ROOT / "problems" / "push-screwdriver.pddl"
+
+# The layer below the evaluators: what their overhead is measured over.  Methods of the robot model and of the
+# world (and its regions), and the Augment and shape-analysis functions the held-tool evaluators call (their own
+# overhead over Pinocchio/coal is the rows above).  Only outermost calls are recorded: ik's own in_collision, or
+# is_slidable's own support, are part of the recorded ik / is_slidable call.
+ROBOT_CALLS = ("ik", "in_collision", "can_possibly_reach", "fk", "jacobian", "set_obstacle_pose", "attach", "detach")
+WORLD_CALLS = ("sweep_free", "sweep_blockers", "sweep_contact", "support", "is_slidable", "is_rollable", "collides",
+               "colliding", "penetration", "distance", "lowest_z", "contact_patch", "placed_mesh", "line_poses",
+               "line_target")
+REGION_CALLS = ("contains", "contains_points")
+MODULE_CALLS = (("affpddl.semattach.augment", ("prototype", "judge", "grasp_poses", "tip_frame")),
+                ("affpddl.semattach.shapes.predicates", ("describe_tool",)))
+
+
+class Recorder:
+    """While active, records the outermost library calls an evaluation makes: (the original callable, its
+    arguments, a summary of its result).  The arguments are kept as they were passed, not copied (the world's
+    placement cache recognises an obstacle's own pose by identity; the evaluators do not change an array
+    after passing it), so that `replay` makes exactly the same calls."""
+
+    def __init__(self, backend) -> None:
+        import importlib
+
+        self.calls: list[tuple[Callable, tuple, dict, object]] = []
+        self._depth = 0
+        self._patched: list[tuple[object, str, object, bool]] = []  # (owner, name, original, is_instance)
+        self._targets = [(backend.robot, ROBOT_CALLS, True), (backend.world, WORLD_CALLS, True)]
+        self._targets += [(r, REGION_CALLS, True) for r in backend.world.regions.values()]
+        self._targets += [(importlib.import_module(m), names, False) for m, names in MODULE_CALLS]
+
+    def _wrap(self, original: Callable, name: str) -> Callable:
+        def call(*args, **kwargs):
+            if self._depth:
+                return original(*args, **kwargs)
+            self._depth += 1
+            try:
+                out = original(*args, **kwargs)
+            finally:
+                self._depth -= 1
+            self.calls.append((original, args, kwargs, _summary(out)))
+            return out
+        call.__name__ = name
+        return call
+
+    def __enter__(self) -> Recorder:
+        for owner, names, instance in self._targets:
+            for name in names:
+                original = getattr(owner, name)
+                object.__setattr__(owner, name, self._wrap(original, name))  # (regions are frozen dataclasses)
+                self._patched.append((owner, name, original, instance))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for owner, name, original, instance in reversed(self._patched):
+            if instance:
+                object.__delattr__(owner, name)  # the class's method shows through again
+            else:
+                setattr(owner, name, original)
+        self._patched.clear()
+
+    def counts(self) -> str:
+        from collections import Counter
+        c = Counter(fn.__name__ for fn, *_ in self.calls)
+        return ", ".join(f"{n} {k}" for k, n in c.most_common())
+
+    def replay(self) -> Callable[[], None]:
+        calls = [(fn, a, k) for fn, a, k, _ in self.calls]
+
+        def run() -> None:
+            for fn, a, k in calls:
+                fn(*a, **k)
+        return run
+
+    def mismatches(self) -> int:
+        """How many replayed calls answer differently from the recorded ones (0: the replay does the same work)."""
+        return sum(_summary(fn(*a, **k)) != out for fn, a, k, out in self.calls)
+
+
+def _summary(out) -> object:
+    if hasattr(out, "success"):  # an IKResult
+        return (bool(out.success), int(out.iterations))
+    if isinstance(out, (bool, np.bool_, type(None), str, int, float)):
+        return out
+    if isinstance(out, (list, tuple)):
+        return len(out)
+    return type(out).__name__
+
+
+EVALUATOR_CALLS: dict[str, str] = {}  # evaluator row -> the library calls its raw side replays ("ik 18, ...")
+
+
+def evaluator_rows(repeat_heavy: bool = True) -> list[tuple[str, Callable, Callable | None]]:
+    """The built-in evaluators on push-screwdriver's scene (GeometricBackend(scene, base_dir, focus=("can",))):
+    each wrapped call clears the backend's memo first, so it does all its work; the raw side replays the library
+    calls one such call made (recorded after a warm-up call, so placements already made are not counted on
+    either side).  `repeat_heavy`: include the held-tool rows (each call recomputes the tool prototypes)."""
+    from affpddl.frontend import load
+    from affpddl.planner.expansion import Act, Expander
+    from affpddl.planner.state import State
+    from affpddl.semattach.geometric import GeometricBackend
+
+    task = load(SCENE_DOMAIN, SCENE_PROBLEM)
+    backend = GeometricBackend(task.problem.scene, SCENE_PROBLEM.parent, focus=("can",))
+    s0 = State(frozenset(task.problem.init))
+    ex = Expander(task.domain, task.problem, backend)
+    augment_action = next(a for a in task.domain.actions if a.name == "augment")
+    held = ex.apply(Act(augment_action, ("fetch", "screwdriver"), 0), s0)  # the planner's own prediction
+    backend.evaluate("can-reach-object", ("can", "fetch"), s0)  # the task's state, for the prototype's targets
+
+    cases = [("can-reach-object can (bare hand, behind the slot)", "can-reach-object", ("can", "fetch"), s0),
+             ("can-reach-object screwdriver (bare hand)", "can-reach-object", ("screwdriver", "fetch"), s0),
+             ("can-reach-pose beyond (bare hand)", "can-reach-pose", ("beyond", "fetch"), s0),
+             ("straight-line-exists can beyond", "straight-line-exists", ("can", "beyond"), s0),
+             ("is-slidable can", "is-slidable", ("can",), s0),
+             ("is-slidable book (on the stand)", "is-slidable", ("book",), s0),
+             ("object-free can", "object-free", ("can",), s0)]
+    if repeat_heavy:
+        cases += [("can-reach-pose beyond (screwdriver held)", "can-reach-pose", ("beyond", "fetch"), held),
+                  ("can-reach-object can (screwdriver held)", "can-reach-object", ("can", "fetch"), held)]
+    rows: list[tuple[str, Callable, Callable | None]] = []
+    for name, evaluator, args, state in cases:
+        def wrapped(evaluator=evaluator, args=args, state=state) -> bool:
+            backend._memo.clear()
+            return backend.evaluate(evaluator, args, state)
+        answer = wrapped()  # warm-up: placements and attachments made, caches below the evaluators filled
+        with Recorder(backend) as rec:
+            assert wrapped() == answer
+        bad = rec.mismatches()
+        label = f"{name} = {answer}" + (f" (REPLAY DIFFERS in {bad} calls)" if bad else "")
+        EVALUATOR_CALLS[label] = rec.counts() or "no library call"
+        rows.append((label, wrapped, rec.replay()))
     return rows
 
 
@@ -266,6 +410,10 @@ def main() -> None:
     print(f"{'measure':{w}s}  {'target':>8s}  {'measured':<34s} verdict")
     for name, target, measured, verdict in table:
         print(f"{name:{w}s}  {target:>8s}  {measured:<34s} {verdict}")
+    if EVALUATOR_CALLS:
+        print("\nthe library calls each evaluator row's raw side replays (one evaluation, memo cleared):")
+        for name, calls in EVALUATOR_CALLS.items():
+            print(f"  {name}: {calls}")
 
 
 if __name__ == "__main__":
