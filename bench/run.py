@@ -1,0 +1,445 @@
+"""Issue 6's speed targets, measured in one run: one table of target, measured, met, and the cause where missed.
+
+    python bench/run.py [--quick]
+
+Rows (all times wall-clock in this one run, on whatever else the machine is doing; the ratios are the point):
+
+- e2e warm, per thesis scenario in problems/ (those of domains/tooluse.pddl): `affpddl plan DOMAIN PROBLEM -o FILE`
+  run in this process through the click command itself, twice; the second run is timed (a fresh
+  GeometricBackend, as every command builds, but the shape-analysis caches of the first run warm).  Target 0.2 s.
+  Whether it found a plan is shown with the time.
+- e2e subprocess: the same command as a child process (interpreter start-up and imports included); target
+  1.5 s.  The same child gives the scenario's peak resident memory (its own ru_maxrss, from os.wait4).
+- planner overhead: in the warm run, time in Expander.solve outside the geometric queries (GeometricBackend.evaluate
+  and .sample, timed) over the time inside them; target <= 2x.
+- scaling: bench/scenes.py's push-screwdriver scene with 200 extra candidate tools against 5 (warm runs, as
+  above, the faster of two for each); target <= 10x.  (--quick: 40 against 5, the target is for 200.)
+- memory: each scenario's child (above) and `affpddl plan` on the largest problem file of the IPC corpus
+  ($AFFPDDL_IPC or ../shared/benchmarks/ipc, read in place).
+- evaluator overhead: the geometric evaluators over the library calls they make (bench/geometry.py's
+  `evaluator_rows`: the memo cleared before each call, the recorded calls replayed as the raw side); <= 1.5x.
+- classical planning, parsing: bench/classical.py is run with --quick when its --help offers it; bench/parse.py
+  likewise (otherwise a pointer to it).
+
+Where a time target is missed, the cause column names where the time went, from timers put on a few functions
+for the run (inclusive times, calls in brackets): shape analysis, the Augment prototype, tool judging and grasps,
+IK, sweeps, the robot's collision model being built.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import io
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+DOMAIN = ROOT / "domains" / "tooluse.pddl"
+# s, passed to `affpddl plan --timeout` (a search that runs long ends as exit 3, the run goes on): scenarios, the
+# scaling scenes (their first, cold run analyses every tool)
+PLAN_TIMEOUT = {"full": 30, "quick": 10}
+SCALING_TIMEOUT = 180
+
+TARGET_WARM = 0.2
+TARGET_CHILD = 1.5
+TARGET_OVERHEAD = 2.0
+TARGET_SCALING = 10.0
+TARGET_EVALUATOR = 1.5
+
+
+# ------------------------------------------------------------------------------------------------ timers
+# (label, module, owner attribute path, kind): inclusive wall time and calls of each while the timers are on
+TIMED = [
+    ("load", "affpddl.cli", "load", "function"),
+    ("render", "affpddl.cli", "_render_semantic", "function"),
+    ("backend", "affpddl.semattach.geometric", "GeometricBackend.__init__", "function"),
+    ("world", "affpddl.semattach.world", "World.from_scene", "classmethod"),
+    ("robot model", "affpddl.semattach.robot", "RobotModel.__init__", "function"),
+    ("add_obstacle", "affpddl.semattach.robot", "RobotModel.add_obstacle", "function"),
+    ("solve", "affpddl.planner.expansion", "Expander.solve", "function"),
+    ("evaluate", "affpddl.semattach.geometric", "GeometricBackend.evaluate", "function"),
+    ("sample", "affpddl.semattach.geometric", "GeometricBackend.sample", "function"),
+    ("tool_in_hand", "affpddl.semattach.geometric", "GeometricBackend.tool_in_hand", "function"),
+    ("_proto_key", "affpddl.semattach.geometric", "GeometricBackend._proto_key", "function"),
+    ("prototype_targets", "affpddl.semattach.geometric", "GeometricBackend.prototype_targets", "function"),
+    ("augment.prototype", "affpddl.semattach.augment", "prototype", "function"),
+    ("augment.judge", "affpddl.semattach.augment", "judge", "function"),
+    ("augment.grasp_poses", "affpddl.semattach.augment", "grasp_poses", "function"),
+    ("describe_tool", "affpddl.semattach.shapes.predicates", "describe_tool", "function"),
+    ("RobotModel.ik", "affpddl.semattach.robot", "RobotModel.ik", "function"),
+    ("World.sweep_free", "affpddl.semattach.world", "World.sweep_free", "function"),
+]
+# the ones a cause names (not the containers: load/backend/solve/evaluate/tool_in_hand hold the others)
+HOT = ("world", "robot model", "add_obstacle", "_proto_key", "prototype_targets", "augment.prototype", "augment.judge",
+       "augment.grasp_poses", "describe_tool", "RobotModel.ik", "World.sweep_free", "render", "load")
+
+
+class Timers:
+    def __init__(self) -> None:
+        self.t: dict[str, float] = defaultdict(float)
+        self.n: dict[str, int] = defaultdict(int)
+        self.last_plan: list | None = None
+        self._patched: list = []
+
+    def _wrap(self, label: str, fn):
+        depth = [0]
+        timers = self
+
+        def timed(*args, **kwargs):
+            if depth[0]:
+                return fn(*args, **kwargs)
+            depth[0] += 1
+            t0 = time.perf_counter()
+            try:
+                out = fn(*args, **kwargs)
+            finally:
+                timers.t[label] += time.perf_counter() - t0
+                timers.n[label] += 1
+                depth[0] -= 1
+            if label == "solve":
+                timers.last_plan = [(name, args) for name, args in out.plan] if out.found else None
+            return out
+        timed.__wrapped__ = fn
+        return timed
+
+    def __enter__(self) -> Timers:
+        for label, module, path, kind in TIMED:
+            owner = importlib.import_module(module)
+            *outer, attr = path.split(".")
+            for name in outer:
+                owner = getattr(owner, name)
+            original = owner.__dict__[attr] if isinstance(owner, type) else getattr(owner, attr)
+            if kind == "classmethod":
+                new = classmethod(self._wrap(label, original.__func__))
+            else:
+                new = self._wrap(label, original)
+            setattr(owner, attr, new)
+            self._patched.append((owner, attr, original))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for owner, attr, original in reversed(self._patched):
+            setattr(owner, attr, original)
+        self._patched.clear()
+
+    def snapshot(self) -> tuple[dict, dict]:
+        return dict(self.t), dict(self.n)
+
+    def since(self, snap) -> tuple[dict, dict]:
+        t0, n0 = snap
+        return ({k: v - t0.get(k, 0.0) for k, v in self.t.items()}, {k: v - n0.get(k, 0) for k, v in self.n.items()})
+
+
+def hot_spots(times: tuple[dict, dict], k: int = 3, base: tuple[dict, dict] | None = None, exclude=()) -> str:
+    """The k biggest of HOT (or of their growth over `base`), as 'name 1.23 s (n)'."""
+    t, n = times
+    if base is None:
+        items = sorted(((t.get(h, 0.0), h) for h in HOT if h not in exclude), reverse=True)
+        return ", ".join(f"{h} {v:.2f} s ({n.get(h, 0)})" for v, h in items[:k] if v >= 0.005)
+    bt, bn = base
+    items = sorted(((t.get(h, 0.0) - bt.get(h, 0.0), h) for h in HOT), reverse=True)
+    return ", ".join(f"{h} {bt.get(h, 0.0):.2f} -> {t.get(h, 0.0):.2f} s ({bn.get(h, 0)} -> {n.get(h, 0)})"
+                     for v, h in items[:k] if v >= 0.005)
+
+
+# ------------------------------------------------------------------------------------------------ runs
+def plan_in_process(problem: Path, timers: Timers, out_dir: Path, timeout: float) -> dict:
+    """`affpddl plan DOMAIN PROBLEM -o FILE` through the click command, in this process."""
+    from affpddl.cli import main
+
+    out = out_dir / (problem.stem + ".xml")
+    err = io.StringIO()
+    snap = timers.snapshot()
+    timers.last_plan = None
+    t0 = time.perf_counter()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main.main(["plan", str(DOMAIN), str(problem), "-o", str(out), "--timeout", str(timeout)],
+                         prog_name="affpddl", standalone_mode=False)
+    wall = time.perf_counter() - t0
+    return {"wall": wall, "code": code or 0, "times": timers.since(snap), "plan": timers.last_plan,
+            "err": err.getvalue().strip()}
+
+
+def affpddl_command() -> list[str]:
+    exe = Path(sys.executable).with_name("affpddl")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "affpddl"]
+
+
+# A child's own peak memory: ru_maxrss of a process started from this one counts this process's resident set
+# (the kernel carries the pre-exec memory's high-water mark over exec, and fork or vfork alike share it), so the
+# command is started by a small launcher process and its ru_maxrss read there, from os.wait4.
+LAUNCHER = r"""
+import json, os, subprocess, sys, time
+report, cmd = sys.argv[1], sys.argv[2:]
+t0 = time.perf_counter()
+p = subprocess.Popen(cmd)
+_, status, usage = os.wait4(p.pid, 0)
+wall = time.perf_counter() - t0
+p.returncode = os.waitstatus_to_exitcode(status)
+with open(report, "w") as f:
+    json.dump({"wall": wall, "code": p.returncode, "rss_kb": usage.ru_maxrss}, f)
+"""
+
+
+def child(cmd: list[str], timeout: float) -> dict:
+    """Run a command in a child: its wall time, exit code, peak resident memory (MiB), stdout and stderr."""
+    import json
+    import signal
+
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err, \
+            tempfile.NamedTemporaryFile(suffix=".json") as report:
+        p = subprocess.Popen([sys.executable, "-c", LAUNCHER, report.name] + cmd, stdout=out, stderr=err, cwd=ROOT,
+                             start_new_session=True)
+        try:
+            p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)  # the launcher's own session: it and the command
+            p.wait()
+        err.seek(0)
+        out.seek(0)
+        try:
+            data = json.loads(Path(report.name).read_text())
+        except ValueError:
+            data = {"wall": float(timeout), "code": -9, "rss_kb": 0}
+        return {"wall": data["wall"], "code": data["code"], "rss": data["rss_kb"] / 1024.0,
+                "err": err.read().decode(errors="replace").strip(), "out": out.read().decode(errors="replace")}
+
+
+def scenarios() -> list[Path]:
+    return sorted(p for p in (ROOT / "problems").glob("*.pddl") if "(:domain tool-use)" in p.read_text())
+
+
+def ipc_dir() -> Path:
+    env = os.environ.get("AFFPDDL_IPC")
+    return Path(env) if env else ROOT.parent / "shared" / "benchmarks" / "ipc"
+
+
+def largest_ipc_task() -> tuple[Path, Path] | None:
+    root = ipc_dir()
+    if not root.is_dir():
+        return None
+    problems = [p for p in root.rglob("*.pddl")
+                if not p.name.startswith("domain") and (p.parent / "domain.pddl").is_file()]
+    if not problems:
+        return None
+    biggest = max(problems, key=lambda p: (p.stat().st_size, str(p)))
+    return biggest.parent / "domain.pddl", biggest
+
+
+def plan_text(plan: list | None) -> str:
+    if plan is None:
+        return "no plan"
+    return "plan: " + ", ".join(f"{name} {args[1] if name == 'augment' else args[0]}" for name, args in plan)
+
+
+def outcome(run: dict, limit: float) -> str:
+    if run["code"] == 0:
+        return plan_text(run["plan"])
+    if run["code"] == 3:
+        return f"time limit ({limit:g} s) reached"
+    return f"no plan (exit {run['code']})"
+
+
+def no_plan_reason(err: str) -> str:
+    m = re.search(r"no plan (?:exists|yet): (.*)", err)
+    text = m.group(1) if m else err.splitlines()[-1] if err else ""
+    return text[:150] + ("..." if len(text) > 150 else "")
+
+
+PLAN_MODULES = ("affpddl.cli", "affpddl.planner.expansion", "affpddl.semattach.interface",
+                "affpddl.semattach.geometric", "affpddl.semattach.augment", "affpddl.semattach.shapes.predicates",
+                "affpddl.bt.xml")
+
+
+def instrumented_child(problem: str, limit: float, report: str) -> None:
+    """`--child`: in a fresh process, the imports `affpddl plan` makes, then the command with the timers on; the
+    breakdown to `report` (JSON).  Where the whole command's time goes, for the subprocess rows' cause."""
+    import json
+
+    t0 = time.perf_counter()
+    for name in PLAN_MODULES:
+        importlib.import_module(name)
+    imports = time.perf_counter() - t0
+    with Timers() as timers, tempfile.TemporaryDirectory() as tmp:
+        r = plan_in_process(Path(problem), timers, Path(tmp), limit)
+    Path(report).write_text(json.dumps({"imports": imports, "wall": r["wall"], "code": r["code"],
+                                        "times": r["times"][0], "calls": r["times"][1]}))
+
+
+def child_breakdown(problem: Path, limit: float, bare: float) -> str:
+    """The cause of a slow child: start-up, imports, and the command's own parts, measured in a fresh process."""
+    import json
+
+    with tempfile.NamedTemporaryFile(suffix=".json") as report:
+        run = child([sys.executable, str(Path(__file__).resolve()), "--child", str(problem), str(limit), report.name],
+                    limit + 60)
+        try:
+            d = json.loads(Path(report.name).read_text())
+        except ValueError:
+            return f"(the instrumented child failed: exit {run['code']})"
+    t, n = d["times"], d["calls"]
+    return (f"python start-up {bare:.2f} s, imports {d['imports']:.2f} s, then load {t.get('load', 0):.2f} s, backend "
+            f"{t.get('backend', 0):.2f} s (world {t.get('world', 0):.2f}, robot model {t.get('robot model', 0):.2f}), "
+            f"solve {t.get('solve', 0):.2f} s (shape analysis, cold: describe_tool {t.get('describe_tool', 0):.2f} s "
+            f"({n.get('describe_tool', 0)}); hot: {hot_spots((t, n), exclude=('describe_tool',))})")
+
+
+# ------------------------------------------------------------------------------------------------ main
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true",
+                    help="scaling 40 vs 5 tools, bare-hand evaluator rows only, no classical run, the subprocess "
+                         "rows' cause estimated from this process (about 2 minutes)")
+    ap.add_argument("--child", nargs=3, metavar=("PROBLEM", "LIMIT", "REPORT"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        instrumented_child(args.child[0], float(args.child[1]), args.child[2])
+        return
+    start = time.perf_counter()
+    table: list[tuple[str, str, str, str, str]] = []  # measure, target, measured, met, cause
+    notes: list[str] = []
+
+    def row(measure, target, measured, met: bool | None, cause: str = "") -> None:
+        verdict = "-" if met is None else ("yes" if met else "no")
+        table.append((measure, target, measured, verdict, cause))
+        print(f"  {measure}: {measured}" + (f"  [{verdict}]" if met is not None else ""), file=sys.stderr, flush=True)
+
+    limit = PLAN_TIMEOUT["quick" if args.quick else "full"]
+    work = Path(tempfile.mkdtemp(prefix="affpddl-bench-"))
+    try:
+        # start-up: what a child pays before planning anything
+        print("start-up and imports ...", file=sys.stderr, flush=True)
+        imports = child([sys.executable, "-c", "import " + ", ".join(PLAN_MODULES)], 120)
+        bare = child([sys.executable, "-c", "pass"], 60)
+
+        # evaluator overhead first, before any timers are on (bench/geometry.py's rows)
+        print("evaluator overhead ...", file=sys.stderr, flush=True)
+        import geometry
+        for name, wrapped, raw in geometry.evaluator_rows(repeat_heavy=not args.quick):
+            r, tw, tr = geometry.ratio(wrapped, raw, 3 if args.quick else 5)
+            row(f"evaluator overhead: {name}", f"<= {TARGET_EVALUATOR:g}x",
+                f"{r:.2f}x ({tw * 1e3:.3g} / {tr * 1e3:.3g} ms)", r <= TARGET_EVALUATOR,
+                "" if r <= TARGET_EVALUATOR else "the evaluator's own Python (state reads, memo keys, frames) beside "
+                f"library calls this short: {geometry.EVALUATOR_CALLS.get(name, '?')}")
+
+        with Timers() as timers:
+            # end to end, per scenario
+            for problem in scenarios():
+                print(f"{problem.name} ...", file=sys.stderr, flush=True)
+                cold = plan_in_process(problem, timers, work, limit)
+                warm = plan_in_process(problem, timers, work, limit)
+                found = warm["code"] == 0
+                what = outcome(warm, limit)
+                t, n = warm["times"]
+                cause = ""
+                if warm["wall"] > TARGET_WARM:
+                    geometric = t.get("evaluate", 0) + t.get("sample", 0)
+                    cause = (f"load {t.get('load', 0):.2f} s, backend {t.get('backend', 0):.2f} s, solve "
+                             f"{t.get('solve', 0):.2f} s of which geometric {geometric:.2f} s; "
+                             f"hot: {hot_spots(warm['times'])}")
+                row(f"e2e warm: {problem.stem}", f"<= {TARGET_WARM:g} s", f"{warm['wall']:.2f} s, {what}",
+                    warm["wall"] <= TARGET_WARM, cause)
+                if warm["code"] == 1:
+                    notes.append(f"{problem.stem}: no plan: {no_plan_reason(warm['err'])}")
+                inside = t.get("evaluate", 0.0) + t.get("sample", 0.0)
+                outside = t.get("solve", 0.0) - inside
+                ratio = outside / inside if inside > 0 else float("inf")
+                row(f"planner overhead: {problem.stem}", f"<= {TARGET_OVERHEAD:g}x",
+                    f"{ratio:.3f}x ({outside * 1e3:.0f} ms outside / {inside * 1e3:.0f} ms in "
+                    f"{n.get('evaluate', 0)} queries, {n.get('sample', 0)} samples)", ratio <= TARGET_OVERHEAD,
+                    "" if ratio <= TARGET_OVERHEAD else "tree copies and ticking between queries")
+                kid = child(affpddl_command() + ["plan", str(DOMAIN), str(problem), "-o", str(work / "child.xml"),
+                                                "--timeout", str(limit)], limit + 60)
+                cause = ""
+                if kid["wall"] > TARGET_CHILD and not args.quick:
+                    cause = child_breakdown(problem, limit, bare["wall"])
+                elif kid["wall"] > TARGET_CHILD:
+                    cause = (f"interpreter + imports {imports['wall']:.2f} s (python alone {bare['wall']:.2f} s), "
+                             f"then planning: {cold['wall']:.2f} s in this process's first run, {warm['wall']:.2f} s "
+                             f"warm (run without --quick for a fresh process's breakdown)")
+                row(f"e2e subprocess: {problem.stem}", f"<= {TARGET_CHILD:g} s",
+                    f"{kid['wall']:.2f} s, exit {kid['code']}", kid["wall"] <= TARGET_CHILD, cause)
+                row(f"peak memory: {problem.stem}", "report", f"{kid['rss']:.0f} MiB "
+                    f"(imports alone {imports['rss']:.0f} MiB)", None)
+
+            # scaling
+            n_big = 40 if args.quick else 200
+            print(f"scaling: 5 and {n_big} extra tools ...", file=sys.stderr, flush=True)
+            from scenes import clutter
+            runs = {}
+            for n_tools in (5, n_big):
+                path = clutter(n_tools, work / "scenes")
+                plan_in_process(path, timers, work, SCALING_TIMEOUT)  # cold: this scene's tools analysed
+                warm = [plan_in_process(path, timers, work, SCALING_TIMEOUT) for _ in range(2)]
+                runs[n_tools] = min(warm, key=lambda r: r["wall"])  # the less disturbed of two warm runs
+            small, big = runs[5], runs[n_big]
+            ratio = big["wall"] / small["wall"]
+            met = ratio <= TARGET_SCALING
+            cause = "" if met else f"growth: {hot_spots(big['times'], 4, base=small['times'])}"
+            found = " / ".join(outcome(r, SCALING_TIMEOUT) for r in (small, big))
+            row(f"scaling: {n_big} vs 5 candidate tools (warm)",
+                f"<= {TARGET_SCALING:g}x" + (" (200)" if args.quick else ""),
+                f"{ratio:.1f}x ({big['wall']:.2f} / {small['wall']:.2f} s; {found})", met if not args.quick else None,
+                cause)
+
+        # the largest competition task
+        task = largest_ipc_task()
+        if task is None:
+            row("peak memory: largest IPC task", "report", f"no corpus at {ipc_dir()}", None)
+        else:
+            dom, prob = task
+            print(f"IPC {prob.parent.name}/{prob.name} ...", file=sys.stderr, flush=True)
+            kid = child(affpddl_command() + ["plan", str(dom), str(prob), "--format", "plan",
+                                            "-o", str(work / "ipc.plan"), "--timeout", str(SCALING_TIMEOUT)],
+                        SCALING_TIMEOUT + 60)
+            row(f"peak memory: largest IPC task ({prob.parent.name}/{prob.name}, {prob.stat().st_size} B)", "report",
+                f"{kid['rss']:.0f} MiB, {kid['wall']:.2f} s, exit {kid['code']}", None)
+
+        # classical planning, parsing: only through their quick modes
+        for script, quick_args in (("classical.py", ["--quick", "--timeout", "10"]), ("parse.py", ["--quick"])):
+            helptext = child([sys.executable, str(ROOT / "bench" / script), "--help"], timeout=60)["out"]
+            if "--quick" not in helptext or (args.quick and script == "classical.py"):
+                why = "--quick run skipped" if "--quick" in helptext else "it has no quick mode"
+                row(f"{script[:-3]}: see bench/{script}", "-", f"not run here ({why}): python bench/{script}", None)
+                continue
+            print(f"bench/{script} {' '.join(quick_args)} ...", file=sys.stderr, flush=True)
+            kid = child([sys.executable, str(ROOT / "bench" / script)] + quick_args, timeout=900)
+            lines = kid["out"].splitlines()
+            total = next((ln for ln in reversed(lines) if ln.startswith("total")), "")
+            header = next((ln for ln in lines if ln.startswith("domain")), "")
+            skipped = [ln.split(":")[0] for ln in lines if "skipped" in ln]
+            cells = ", ".join(f"{h} {v}" for h, v in zip(re.split(r"\s{2,}", header.strip())[1:],
+                                                         re.split(r"\s{2,}", total.strip())[1:]))
+            row(f"{script[:-3]} (bench/{script} {' '.join(quick_args)})", "report",
+                f"{cells or 'no total line (exit ' + str(kid['code']) + ')'}; in {kid['wall']:.0f} s"
+                + (f"; {', '.join(skipped)}" if skipped else ""), None)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+    # the table
+    wm = max(len(r[0]) for r in table)
+    wt = max(len(r[1]) for r in table)
+    print(f"{'measure':{wm}s}  {'target':{wt}s}  met  measured  (cause where missed)")
+    for measure, target, measured, met, cause in table:
+        print(f"{measure:{wm}s}  {target:{wt}s}  {met:3s}  {measured}")
+        if cause:
+            print(f"{'':{wm + wt + 9}s}cause: {cause}")
+    for note in notes:
+        print(note)
+    print(f"({'quick, ' if args.quick else ''}{time.perf_counter() - start:.0f} s in all)")
+
+
+if __name__ == "__main__":
+    main()
