@@ -238,6 +238,11 @@ def largest_ipc_task() -> tuple[Path, Path] | None:
     return biggest.parent / "domain.pddl", biggest
 
 
+def _ms(seconds: float) -> str:
+    ms = seconds * 1e3
+    return f"{ms:.0f}" if ms >= 100 else f"{ms:.3g}"
+
+
 def plan_text(plan: list | None) -> str:
     if plan is None:
         return "no plan"
@@ -330,7 +335,7 @@ def main() -> None:
         for name, wrapped, raw in geometry.evaluator_rows(repeat_heavy=not args.quick):
             r, tw, tr = geometry.ratio(wrapped, raw, 3 if args.quick else 5)
             row(f"evaluator overhead: {name}", f"<= {TARGET_EVALUATOR:g}x",
-                f"{r:.2f}x ({tw * 1e3:.3g} / {tr * 1e3:.3g} ms)", r <= TARGET_EVALUATOR,
+                f"{r:.2f}x ({_ms(tw)} / {_ms(tr)} ms)", r <= TARGET_EVALUATOR,
                 "" if r <= TARGET_EVALUATOR else "the evaluator's own Python (state reads, memo keys, frames) beside "
                 f"library calls this short: {geometry.EVALUATOR_CALLS.get(name, '?')}")
 

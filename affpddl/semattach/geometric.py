@@ -556,6 +556,9 @@ class GeometricBackend:
         state = self._task_state
         if state is None:
             return []
+        key = ("targets", mode)  # fixed by the task state and the base poses (rebase clears the memo)
+        if key in self._memo:
+            return self._memo[key]
         for k, pitch in enumerate(PITCHES):
             for body in self.focus:
                 if self.is_held(body, state):
@@ -582,7 +585,8 @@ class GeometricBackend:
                 c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
                 x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
                 sets[k].append(frame_along(c, x))
-        return [ts for ts in sets if ts]
+        self._memo[key] = [ts for ts in sets if ts]
+        return self._memo[key]
 
     def prototype(self, mode: str):
         """The tool prototype for a mode (Algorithm 1): the least added length over the variants."""
