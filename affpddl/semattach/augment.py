@@ -1523,14 +1523,7 @@ def grasp_poses(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarra
                     reason = (f"pick pose in collision ({', '.join(pairs[:3])})" if pairs
                               else f"pick pose out of reach (by {err:.3f} m)")
                 else:
-                    for name, pre in approaches:
-                        qp, _, pp, _ = sv.free_ik(pre, [q] + sv.seeds(None, 0, 2))
-                        if qp is not None:
-                            chosen, pre_pose, q_pre = name, pre, qp
-                            break
-                        reason = f"no collision-free approach ({', '.join(pp[:3]) or 'out of reach'})"
-                    if q_pre is not None:
-                        reason = ""
+                    chosen, pre_pose, q_pre, reason = _approach(sv, q, approaches)
             else:
                 chosen, pre_pose = approaches[0]
             grasp = Grasp(use, T_tg, tuple(float(v) for v in g), lever, float(phi), float(grip), pick, pre_pose,
@@ -1658,14 +1651,7 @@ def _side_grasps(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarr
                     if pairs:
                         continue  # deeper toward the fingertips may clear it (a tool lying on a table)
                     break
-                for name, pre in approaches:
-                    qp, _, pp, _ = sv.free_ik(pre, [q] + sv.seeds(None, 0, 2))
-                    if qp is not None:
-                        chosen, pre_pose, q_pre = name, pre, qp
-                        break
-                    reason = f"no collision-free approach ({', '.join(pp[:3]) or 'out of reach'})"
-                if q_pre is not None:
-                    reason = ""
+                chosen, pre_pose, q_pre, reason = _approach(sv, q, approaches)
                 break
             grasp = Grasp(use, T_tg, tuple(float(v) for v in g), float(L), float(phi), grip, pick, pre_pose, chosen,
                           q, q_pre, reason, T_tg @ T_contact, "side", float(depth))
@@ -1674,6 +1660,18 @@ def _side_grasps(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarr
             out.append((rank, grasp))
     out.sort(key=lambda r: r[0])
     return [g for _, g in out[:n]]
+
+
+def _approach(sv: "_Solver", q: np.ndarray, approaches):
+    """The first approach (name, pre-pick pose) with a collision-free IK near q: (name, pose, q_pre, reason);
+    ("", None, None, why) when none has one."""
+    reason = ""
+    for name, pre in approaches:
+        qp, _, pp, _ = sv.free_ik(pre, [q] + sv.seeds(None, 0, 2))
+        if qp is not None:
+            return name, pre, qp, ""
+        reason = f"no collision-free approach ({', '.join(pp[:3]) or 'out of reach'})"
+    return "", None, None, reason
 
 
 def _contact_frame(p: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -919,11 +919,7 @@ class SimWorld:
             vel = delta / (n * self.time_step)
             for k in range(1, n + 1):
                 self._command(current + delta * (k / n), vel)
-                self.step()
-                hit = self._robot_hit(allowed)
-                if hit is not None:
-                    self._stop()
-                    self.last_failure = f"{hit.link_a} hit {hit.b} at t={self.time:.3f} s"
+                if not self._step_clear(allowed):
                     return False
             current = goal
         self._command(current, np.zeros_like(current))
@@ -931,17 +927,23 @@ class SimWorld:
             err = float(np.max(np.abs(self.arm_angles() - current)))
             if err < 1e-3 and float(np.max(np.abs(self.arm_velocities()))) < 1e-2:
                 break
-            self.step()
-            hit = self._robot_hit(allowed)
-            if hit is not None:
-                self._stop()
-                self.last_failure = f"{hit.link_a} hit {hit.b} at t={self.time:.3f} s"
+            if not self._step_clear(allowed):
                 return False
         err = float(np.max(np.abs(self.arm_angles() - current)))
         if err > tolerance:
             self.last_failure = f"the arm stopped {err:.3f} from its goal (blocked)"
             return False
         return True
+
+    def _step_clear(self, allowed) -> bool:
+        """One physics step; False (the arm stopped, `last_failure` set) when a link hit a forbidden obstacle."""
+        self.step()
+        hit = self._robot_hit(allowed)
+        if hit is None:
+            return True
+        self._stop()
+        self.last_failure = f"{hit.link_a} hit {hit.b} at t={self.time:.3f} s"
+        return False
 
     def _stop(self) -> None:
         self._command(self.arm_angles(), np.zeros(len(self._arm_idx)))
