@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from test_deep_trees import LINE_DOMAIN
 
 from affpddl import exitcodes
 from affpddl.cli import main
@@ -63,15 +64,7 @@ def drive_task(trucks: int, locations: int) -> tuple[str, str]:
 
 def line_task(cells: int) -> tuple[str, str]:
     """A robot on a line of cells that must visit the last one."""
-    domain = """(define (domain line)
-  (:requirements :strips :typing)
-  (:types cell)
-  (:predicates (at-robot ?c - cell) (visited ?c - cell) (next ?a ?b - cell))
-  (:action move
-    :parameters (?from ?to - cell)
-    :precondition (and (at-robot ?from) (next ?from ?to))
-    :effect (and (at-robot ?to) (visited ?to) (not (at-robot ?from)))))
-"""
+    domain = LINE_DOMAIN
     cs = " ".join(f"c{i}" for i in range(cells))
     links = " ".join(f"(next c{i} c{i + 1}) (next c{i + 1} c{i})" for i in range(cells - 1))
     problem = (f"(define (problem line-{cells}) (:domain line)\n  (:objects {cs} - cell)\n"

@@ -312,3 +312,11 @@ class Problem:
     metric: Metric | None = None
     scene: "object | None" = None  # affpddl.model.scene.Scene
     span: Span | None = field(default=None, compare=False, repr=False)
+
+
+def atoms_of(condition) -> list["Atom"]:
+    """The atoms of a condition, in order, whatever connectives hold them."""
+    if isinstance(condition, Atom):
+        return [condition]
+    parts = getattr(condition, "parts", None) or ((condition.part,) if hasattr(condition, "part") else ())
+    return [a for part in parts for a in atoms_of(part)]

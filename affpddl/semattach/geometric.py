@@ -362,6 +362,13 @@ class GeometricBackend:
         along = (V - T[:3, 3]) @ direction
         return T[:3, 3] + direction * (float(along.min()) - ENGAGE_GAP)
 
+    def _middle_contact(self, body: str, T: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """The contact point for a motion along `direction`, at the body's middle height (HEIGHTS[1])."""
+        c = self.contact_point(body, T, direction)
+        V = np.asarray(self.world.placed_mesh(body, T).vertices)
+        c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
+        return c
+
     def engage_frames(self, body: str, state: State, mode: str,
                       directions: list[np.ndarray] | None = None) -> list[np.ndarray]:
         """Contact frames on the body.  Push or pull along each of `motions`: the contact on the side the
@@ -568,9 +575,7 @@ class GeometricBackend:
                 if not motions:
                     continue  # this mode moves the body nowhere the task wants it
                 direction = motions[0]
-                c = self.contact_point(body, T, direction)
-                V = np.asarray(self.world.placed_mesh(body, T).vertices)
-                c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
+                c = self._middle_contact(body, T, direction)
                 x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
                 sets[k].append(frame_along(c, x))
             for name in self.world.regions:
@@ -580,9 +585,7 @@ class GeometricBackend:
                     continue  # no body of the task can arrive there in this mode
                 T = self.pose_of(arriving, state).copy()
                 T[:2, 3] = point[:2]
-                c = self.contact_point(arriving, T, direction)
-                V = np.asarray(self.world.placed_mesh(arriving, T).vertices)
-                c[2] = float(V[:, 2].min() + HEIGHTS[1] * np.ptp(V[:, 2]))
+                c = self._middle_contact(arriving, T, direction)
                 x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
                 sets[k].append(frame_along(c, x))
         self._memo[key] = [ts for ts in sets if ts]

@@ -115,18 +115,9 @@ def backend_for(domain: m.Domain, problem: m.Problem, domain_file: str | Path, p
             f"problem's (:scene ...) with a robot",
         )])
     try:
-        focus = tuple(dict.fromkeys(a for atom in _atoms(problem.goal) for a in atom.args))
+        focus = tuple(dict.fromkeys(a for atom in m.atoms_of(problem.goal) for a in atom.args))
         geometric = GeometricBackend(scene, Path(problem_file).resolve().parent, focus=focus)
     except GeometryError as exc:
         raise DiagnosticError([Diagnostic(Severity.ERROR, exc.span or problem.span, exc.message)]) from None
     return CompositeBackend(python, geometric)
 
-
-def _atoms(condition) -> list[m.Atom]:
-    """The atoms of a goal formula, in order."""
-    if isinstance(condition, m.Atom):
-        return [condition]
-    out: list[m.Atom] = []
-    for part in getattr(condition, "parts", ()) or ((condition.part,) if hasattr(condition, "part") else ()):
-        out.extend(_atoms(part))
-    return out

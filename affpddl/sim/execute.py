@@ -29,12 +29,11 @@ import numpy as np
 from affpddl.bt import model as btm
 from affpddl.bt.btcpp import run_in_btcpp
 from affpddl.model import model as m
-from affpddl.planner.expansion import Expander
+from affpddl.planner.expansion import Act, Expander
 from affpddl.planner.state import State
 from affpddl.semattach.geometric import GRASP, POSE, PULL, PUSH, GeometricBackend, frame_along
 from affpddl.semattach.motion import plan_path
 
-APPROACH = 0.08  # m: pre-grasp offset
 CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
 APPROACHES = (0.08, 0.13, 0.18)  # m: pre-engage offsets tried (a tool threaded through a slot needs more)
 RETREAT = 0.08
@@ -75,6 +74,8 @@ class Executor:
         self.sim.set_arm(self.angles(self.home))
         self.sim.settle(0.5)
         self.executed_count = 0
+        # the planner's model of the domain: predicates evaluated, actions applied, goals read (no search)
+        self.model = Expander(domain, problem, backend)
         cond_ids, act_ids = btm.leaf_ids([p.name for p in domain.predicates.values()], [a.name for a in domain.actions])
         self.predicate_of = {v: k for k, v in cond_ids.items()}
         self.action_of = {v: k for k, v in act_ids.items()}
@@ -126,10 +127,7 @@ class Executor:
         if not ok:
             return None
         self.executed_count += 1
-        expander = Expander(self.domain, self.problem, self.backend)
-        from affpddl.planner.expansion import Act
-
-        new = expander.apply(Act(action, args, 0), state)
+        new = self.model.apply(Act(action, args, 0), state)
         if self.disturb is not None:
             self.disturb(self.sim, self.executed_count)
         return new
@@ -142,17 +140,8 @@ class Executor:
         relations = {(t.disposition.lower(), t.relation.lower(), str(t.params[0]).lower() if t.params else "")
                      for t in action.semantics}
         if any(d == "pose" and r == "equality" for d, r, _ in relations):
-            needs = set()
-
-            def visit(c):
-                if isinstance(c, m.Atom):
-                    att = self.domain.attachments.get(c.predicate.lower())
-                    if att is not None:
-                        needs.add(att.evaluator)
-                for part in getattr(c, "parts", ()) or ((c.part,) if hasattr(c, "part") else ()):
-                    visit(part)
-
-            visit(action.precondition)
+            needs = {self.domain.attachments[a.predicate.lower()].evaluator for a in m.atoms_of(action.precondition)
+                     if a.predicate.lower() in self.domain.attachments}
             return PULL if "has-hook" in needs else PUSH
         if any(r == "affinh" for _, r, _ in relations):
             return "tool"
@@ -210,7 +199,7 @@ class Executor:
         return self.line(up, check=False)
 
     def approach(self, G: np.ndarray, q, offsets, state: State, ignore=()) -> bool:
-        """Move (through home) to the first collision-free pose APPROACH away from G along one of `offsets`,
+        """Move to the first collision-free pose an APPROACHES distance away from G along one of `offsets`,
         then along the straight line to G."""
         self.backend.place(state, ignore=ignore)
         unreachable = False
@@ -316,9 +305,8 @@ class Executor:
         order = [name for name, _ in plan]
 
         def condition_fn(leaf, s):
-            expander = Expander(self.domain, self.problem, self.backend)
             atom = m.Atom(self.predicate_of[leaf.id], tuple(v for _, v in leaf.ports))
-            return expander.holds(atom, self.observed(s))
+            return self.model.holds(atom, self.observed(s))
 
         def action_fn(leaf, s):
             k = len(run.executed)
@@ -337,10 +325,9 @@ class Executor:
         return run, final
 
     def goals(self, state: State) -> list[tuple[str, bool]]:
-        expander = Expander(self.domain, self.problem, self.backend)
         out = []
-        for atom, negated in expander.goal_conditions():
-            ok = expander.holds(atom, self.observed(state)) != negated
+        for atom, negated in self.model.goal_conditions():
+            ok = self.model.holds(atom, self.observed(state)) != negated
             out.append((f"({'not ' if negated else ''}{atom.predicate} {' '.join(atom.args)})", ok))
         return out
 
