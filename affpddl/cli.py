@@ -234,9 +234,9 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
         click.echo(f"wrote {output}", err=True)
 
 
-def _search(run, file: str):
-    """Run a planner: a limit is exit 3, no plan exit 1 (with the reason), a task that
-    cannot be grounded a diagnostic on `file`; otherwise the result."""
+def _search(run, file: str, allow_none: bool = False):
+    """Run a planner: a limit is exit 3, no plan exit 1 (with the reason; returned instead with
+    `allow_none`), a task that cannot be grounded a diagnostic on `file`; otherwise the result."""
     from affpddl.planner.ground import GroundingError
     from affpddl.planner.regression import SearchLimit
 
@@ -247,21 +247,23 @@ def _search(run, file: str):
         raise _Exit(exitcodes.LIMIT) from None
     except GroundingError as exc:
         raise DiagnosticError([Diagnostic.at_file(file, str(exc))]) from None
-    if not result.found:
+    if not result.found and not allow_none:
         click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
         raise _Exit(exitcodes.NO_PLAN)
     return result
 
 
-def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool, timeout, max_expansions):
+def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool, timeout, max_expansions,
+              explain: bool = False):
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result and the
-    backend that answered its attachments (its notes explain the geometric decisions)."""
+    backend that answered its attachments (its notes explain the geometric decisions). With `explain`, a
+    search that finds no plan returns its result (the trace says why) instead of ending the command."""
     from affpddl.planner.expansion import Expander
     from affpddl.semattach.interface import backend_for
 
     backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code)
     expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
-    return _search(expander.solve, domain_file), backend
+    return _search(expander.solve, domain_file, allow_none=explain), backend
 
 
 def _render_semantic(task: Task, result, fmt: str) -> str:
@@ -303,13 +305,16 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
     if not task.domain.attachments:
         click.echo(_explain_regression(task, timeout, max_expansions), nl=False)
         return
-    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
+    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions, explain=True)
     if fmt == "json":
         data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace),
                 "geometry": list(getattr(getattr(backend, "builtin", None), "notes", []))}
         click.echo(json.dumps(data, indent=2))
     else:
         click.echo(explain_text(result, getattr(getattr(backend, "builtin", None), "notes", [])), nl=False)
+    if not result.found:  # the reasoning is the answer to "why no plan?"; the exit code still says so
+        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN)
 
 
 def _explain_regression(task: Task, timeout, max_expansions) -> str:

@@ -221,6 +221,15 @@ def test_cli_plans_with_python_attachments_only_when_allowed(tmp_path):
     assert explained.exit_code == 0 and "Chosen: (augment fetch stick)." in explained.stdout
     limited = runner.invoke(main, ["plan", str(domain), str(problem), "--allow-code", "--max-expansions", "1"])
     assert limited.exit_code == exitcodes.LIMIT
+    # with no tool to augment with, explain still prints the reasoning (why no plan), and exits 1
+    hopeless = tmp_path / "hopeless.pddl"
+    hopeless.write_text(problem_text("(objectAtPose can beyond)", ["can"], ["far", "near", "beyond"])
+                        .replace("(:scene", "(:scenery-unused").split("(:scenery-unused")[0] + ")\n")
+    why = runner.invoke(main, ["explain", str(domain), str(hopeless), "--allow-code"])
+    assert why.exit_code == exitcodes.NO_PLAN
+    assert why.stdout.startswith("1. (objectAtPose can beyond) fails in the predicted state.\n")
+    assert "\nNo plan: (objectAtPose can beyond) could not be achieved." in why.stdout
+    assert "no plan exists" in why.stderr
 
 
 def _b_names() -> list[str]:
