@@ -35,13 +35,19 @@ conservative by r (1/cos(pi/64) - 1) = 0.12 % of its radius.
 
 Mesh input and its degradations
 -------------------------------
-* missing / unreadable / empty files, non-finite vertices: GeometryError.
+* missing / unreadable / empty files, non-finite vertices, vertices beyond `MAX_COORDINATE` (10 km) of the mesh's
+  origin, no enclosed volume: GeometryError.  Primitive sizes must lie in [`MIN_SIZE`, `MAX_COORDINATE`] (1 um to
+  10 km) and positions within `MAX_COORDINATE` of the origin (1e300 is finite, but its products are not).
 * a mesh that is not watertight: its boundary loops are closed by fans around each loop's centroid (trimesh's
   own `fill_holes` needs networkx, which this stack does not ship).  A planar hole (a missing cap) is repaired
   exactly; a non-planar one gets a tent of triangles over it.  Holes whose fill would exceed 20 % of the
   surface, non-manifold edges and pinched boundaries are not repaired: GeometryError.
 * more than `max_faces` faces (default 200 000): simplified by quadric decimation when the optional
   `fast-simplification` package is installed, else GeometryError (it is not a dependency of this project).
+  Without it, an STL, OBJ, PLY or OFF file is refused from its header or face lines before it is loaded (a
+  million faces in well under a second, instead of ~10 s and ~1 GB to load them first).
+* every repair and simplification made is listed in `World.repairs` as (message, span); the command line prints
+  them as warnings at the entry.  `load_mesh` gives any other reader of the scene the same surface.
 
 Queries
 -------
@@ -72,10 +78,13 @@ from affpddl.model import scene as sc
 from affpddl.semattach.robot import coal, pose_matrix
 from affpddl.semattach.shapes.parts import mesh_key, union_primitives
 
-__all__ = ["GeometryError", "Solid", "RegionGeometry", "World", "CONTACT_TOL", "MAX_FACES"]
+__all__ = ["GeometryError", "Solid", "RegionGeometry", "World", "CONTACT_TOL", "MAX_FACES", "MAX_COORDINATE",
+           "MIN_SIZE", "load_mesh"]
 
 CONTACT_TOL = 0.002  # m: an overlap up to this is contact, not collision
 MAX_FACES = 200_000
+MAX_COORDINATE = 1e4  # m: a position or size beyond this is a slip of units, not a scene (and overflows products)
+MIN_SIZE = 1e-6  # m: a primitive size or mesh extent below this is degenerate (trimesh merges closer vertices)
 ROUND_SECTIONS = 64  # cylinder meshes and the circumscribed prisms of their sweeps
 SPHERE_SUBDIVISIONS = 3  # icosphere: 1280 faces
 COACD_THRESHOLD = 0.05
@@ -92,8 +101,9 @@ REVOLUTION_RMS = 0.08
 HORIZONTAL_AXIS = math.sin(math.radians(5.0))
 
 
-class GeometryError(Exception):
-    """A fault in the user's geometry (a bad mesh file, a body inside a wall); `span` is the scene entry's."""
+class GeometryError(ValueError):
+    """A fault in the user's geometry (a bad mesh file, a body inside a wall, a robot's URDF); `span` is the scene
+    entry's.  A ValueError, as the robot model's checks of its joints were before they were given a position."""
 
     def __init__(self, message: str, span=None) -> None:
         super().__init__(message)
@@ -292,6 +302,7 @@ class World:
         self._dres = coal.DistanceResult()
         self._clear_reqs: dict[float, object] = {}
         self._identity = coal.Transform3s()
+        self.repairs: tuple[tuple[str, object], ...] = ()  # (message, span): the mesh repairs `from_scene` made
 
     # ------------------------------------------------------------------------------------------ build --
     @classmethod
@@ -303,9 +314,10 @@ class World:
         base = Path(base_dir) if base_dir is not None else None
         solids: dict[str, Solid] = {}
         geoms: dict[str, list[_Piece]] = {}
+        notes: list[tuple[str, object]] = []
         entries = [("obstacle", o) for o in scene.obstacles.values()] + [("body", b) for b in scene.bodies.values()]
         for kind, entry in entries:
-            builder = _Builder(entry.name, entry.span, base, max_faces)
+            builder = _Builder(entry.name, entry.span, base, max_faces, notes)
             pose = builder.pose(entry.pose, f"the pose of '{entry.name}'")
             pose.setflags(write=False)  # shared by every query: never changed
             mesh, pieces = builder.shape(entry.shape, np.eye(4))
@@ -317,8 +329,9 @@ class World:
             geoms[entry.name] = pieces
         regions: dict[str, RegionGeometry] = {}
         for entry in scene.regions.values():
-            regions[entry.name] = _region(entry, base, max_faces)
+            regions[entry.name] = _region(entry, base, max_faces, notes)
         world = cls(solids, geoms, regions, tol)
+        world.repairs = tuple(notes)
         world._check_initial()
         return world
 
@@ -814,11 +827,15 @@ def _circumscribed_prism(r: float, length: float, sections: int = ROUND_SECTIONS
 class _Builder:
     """Turns one scene entry's shape into (mesh, pieces), raising GeometryError at the entry's span."""
 
-    def __init__(self, name: str, span, base: Path | None, max_faces: int) -> None:
+    def __init__(self, name: str, span, base: Path | None, max_faces: int, notes: list | None = None) -> None:
         self.name = name
         self.span = span
         self.base = base
         self.max_faces = max_faces
+        self.notes = notes if notes is not None else []  # (message, span) of each repair or simplification made
+
+    def note(self, message: str) -> None:
+        self.notes.append((message, self.span))
 
     def fail(self, message: str):
         raise GeometryError(message, self.span)
@@ -826,6 +843,8 @@ class _Builder:
     def pose(self, pose: sc.Pose, what: str) -> np.ndarray:
         if not (_finite(pose.position) and _finite(pose.orientation)):
             self.fail(f"{what} is not finite: {tuple(pose.position) + tuple(pose.orientation)}")
+        if max(abs(float(c)) for c in pose.position) > MAX_COORDINATE:
+            self.fail(f"{what} lies beyond {MAX_COORDINATE:g} m of the origin: {tuple(pose.position)}")
         if math.sqrt(sum(float(c) ** 2 for c in pose.orientation)) < 1e-9:
             self.fail(f"{what} has a zero quaternion")
         return pose_matrix(pose.position, pose.orientation)
@@ -835,6 +854,9 @@ class _Builder:
             self.fail(f"the {kind} of '{self.name}' has a size that is not finite: {tuple(values)}")
         if min(values) <= 0:
             self.fail(f"the {kind} of '{self.name}' needs positive sizes, not {tuple(values)}")
+        if min(values) < MIN_SIZE or max(values) > MAX_COORDINATE:
+            self.fail(f"the {kind} of '{self.name}' needs sizes between {MIN_SIZE:g} m and {MAX_COORDINATE:g} m, "
+                      f"not {tuple(values)}")
 
     def shape(self, shape, local: np.ndarray) -> tuple[trimesh.Trimesh, list[_Piece]]:
         """The shape's mesh and pieces, both placed by `local` (in the solid's frame)."""
@@ -903,8 +925,11 @@ class _Builder:
             self.fail(f"the mesh scale of '{self.name}' must be positive and finite, not {tuple(shape.scale)}")
         if not path.is_file():
             self.fail(f"mesh file '{label}' not found (looked for {path})")
+        counted = _face_count(path)
+        if counted is not None and counted > self.max_faces and not _can_simplify():
+            self.fail(self.too_many(label, counted))  # refused from the file's header or lines, before loading it
         try:
-            loaded = trimesh.load(str(path), force="mesh")
+            loaded = trimesh.load(str(path), force="mesh", process=False)  # processing drops NaN vertices silently
         except ImportError as exc:  # a reader trimesh needed for this content is missing: it is not a mesh we read
             self.fail(f"cannot read mesh file '{label}': trimesh could not parse it ({exc})")
         except Exception as exc:  # trimesh raises many kinds
@@ -915,6 +940,11 @@ class _Builder:
         if not np.all(np.isfinite(mesh.vertices)):
             self.fail(f"mesh file '{label}' has vertices that are not finite numbers")
         scale = np.asarray(shape.scale, dtype=float)
+        reach = float(np.max(np.abs(mesh.vertices))) * float(np.max(scale))
+        if not math.isfinite(reach) or reach > MAX_COORDINATE:
+            self.fail(f"mesh file '{label}' has vertices {reach:g} m from its origin, beyond {MAX_COORDINATE:g} m "
+                      f"(check its units and :scale)")
+        mesh.process()  # what loading does by default: merge duplicate vertices
         if not np.allclose(scale, 1.0):
             mesh.apply_transform(np.diag([*scale, 1.0]))
         if len(mesh.faces) > self.max_faces:
@@ -930,24 +960,30 @@ class _Builder:
                 pass
             if not mesh.is_winding_consistent:
                 self.fail(f"mesh file '{label}' has inconsistently oriented triangles that could not be fixed")
-        if mesh.volume < 0:
+        with np.errstate(all="ignore"):  # trimesh divides by the volume for the centre of mass: a flat mesh has none
+            volume = float(mesh.volume)
+        if volume < 0:
             mesh.invert()
+            volume = -volume
         scale_len = float(np.max(mesh.extents)) if len(mesh.vertices) else 0.0
-        if scale_len <= 0 or mesh.volume <= 1e-9 * scale_len ** 3:
+        if scale_len < MIN_SIZE or not volume > 1e-9 * scale_len ** 3:
             self.fail(f"mesh file '{label}' encloses no volume (a flat or degenerate surface)")
         return mesh
 
+    def too_many(self, label: str, faces: int) -> str:
+        return (f"mesh file '{label}' has {faces} faces, more than the limit of {self.max_faces}; "
+                f"simplify it (or install fast-simplification to let affpddl do it)")
+
     def simplify(self, mesh: trimesh.Trimesh, label: str) -> trimesh.Trimesh:
-        try:
-            import fast_simplification  # noqa: F401
-        except ImportError:
-            self.fail(f"mesh file '{label}' has {len(mesh.faces)} faces, more than the limit of {self.max_faces}; "
-                      f"simplify it (or install fast-simplification to let affpddl do it)")
+        if not _can_simplify():
+            self.fail(self.too_many(label, len(mesh.faces)))
         try:
             out = mesh.simplify_quadric_decimation(face_count=self.max_faces)
         except Exception as exc:
             self.fail(f"mesh file '{label}' has {len(mesh.faces)} faces, more than the limit of {self.max_faces}, "
                       f"and simplifying it failed ({exc})")
+        self.note(f"mesh file '{label}' has {len(mesh.faces)} faces, more than the limit of {self.max_faces}: "
+                  f"simplified to {len(out.faces)}")
         return out
 
     def repair(self, mesh: trimesh.Trimesh, label: str) -> trimesh.Trimesh:
@@ -955,11 +991,87 @@ class _Builder:
         if fixed is None:
             self.fail(f"mesh file '{label}' is not watertight and cannot be repaired ({why}); a body needs a closed "
                       f"surface")
+        added = 1.0 - float(mesh.area) / float(fixed.area) if fixed.area > 0 else 0.0
+        self.note(f"mesh file '{label}' is not watertight: its holes were closed with "
+                  f"{len(fixed.faces) - len(mesh.faces)} triangles ({added:.1%} of the surface)")
         return fixed
 
 
-def _region(entry: sc.Region, base: Path | None, max_faces: int) -> RegionGeometry:
-    b = _Builder(entry.name, entry.span, base, max_faces)
+def load_mesh(shape: sc.Mesh, base_dir=None, *, name: str = "", span=None,
+              max_faces: int = MAX_FACES) -> trimesh.Trimesh:
+    """A scene mesh file as the planner's world uses it: loaded, scaled, checked and, if needed, repaired or
+    simplified (see the module's "Mesh input and its degradations"); a fault is a GeometryError at `span`.
+    Whatever else reads the scene's meshes (the simulator) gets the same closed surface from here."""
+    base = Path(base_dir) if base_dir is not None else None
+    return _Builder(name or str(shape.path), span, base, max_faces).mesh_file(shape)
+
+
+def _can_simplify() -> bool:
+    """Whether the optional `fast-simplification` package (trimesh's quadric decimation) can be imported."""
+    try:
+        import fast_simplification  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _count_in(path: Path, needle: bytes, start: bytes = b"") -> int:
+    """Occurrences of `needle` in the file (and of `start` at its very beginning), read in 16 MB chunks."""
+    count, tail = 0, b""
+    with open(path, "rb") as f:
+        head = True
+        while chunk := f.read(1 << 24):
+            data = tail + chunk
+            count += data.count(needle)
+            if head and start and data.startswith(start):
+                count += 1
+            head = False
+            tail = data[-(len(needle) - 1):] if len(needle) > 1 else b""
+    return count
+
+
+def _face_count(path: Path) -> int | None:
+    """A lower bound of the triangles a mesh file holds, read without parsing it (None: not known for this
+    format): a binary STL's header count, an ASCII STL's facets, an OBJ's face lines, a PLY's or an OFF's
+    header.  It lets a file far over `max_faces` be refused at once instead of after seconds of loading."""
+    suffix = path.suffix.lower()
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(4096)
+        if suffix == ".stl":
+            if len(head) >= 84:
+                n = int(np.frombuffer(head[80:84], dtype="<u4")[0])
+                if size == 84 + 50 * n:
+                    return n  # binary
+            if head.lstrip().lower().startswith(b"solid"):
+                return _count_in(path, b"endfacet")
+            return None
+        if suffix == ".obj":
+            return _count_in(path, b"\nf ", start=b"f ")
+        if suffix == ".ply":
+            for line in head.split(b"\n"):
+                words = line.split()
+                if words[:2] == [b"element", b"face"] and len(words) == 3:
+                    return int(words[2])
+                if words[:1] == [b"end_header"]:
+                    break
+            return None
+        if suffix == ".off":
+            lines = [ln.split(b"#")[0].strip() for ln in head.split(b"\n")]
+            lines = [ln for ln in lines if ln]
+            words = lines[0].split() if lines else []
+            if words and words[0].upper().endswith(b"OFF"):  # OFF, COFF, NOFF, ...; the counts on its line or the next
+                counts = words[1:] or (lines[1].split() if len(lines) > 1 else [])
+                return int(counts[1]) if len(counts) >= 2 else None
+            return None
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _region(entry: sc.Region, base: Path | None, max_faces: int, notes: list | None = None) -> RegionGeometry:
+    b = _Builder(entry.name, entry.span, base, max_faces, notes)
     pose = b.pose(entry.pose, f"the pose of region '{entry.name}'")
     parts: list = []
 
