@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import traceback
+from contextlib import contextmanager
 from functools import wraps
 from pathlib import Path
 
@@ -205,9 +206,14 @@ def _write(text: str, output: str | None) -> None:
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@click.option(
+    "--cache-dir", type=click.Path(file_okay=False),
+    help="Keep the tools' shape analyses (convex parts, superquadrics) in this folder and reuse them in later runs "
+         "(off by default: then nothing but the input files and the meshes they name is read).",
+)
 @_command
 def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None,
-         allow_code: bool) -> None:
+         allow_code: bool, cache_dir: str | None) -> None:
     """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
 
     Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
@@ -223,7 +229,8 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
 
     task = _load(domain, problem)
     if task.domain.attachments:
-        result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
+        with _shape_cache(cache_dir):
+            result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
         _write(_render_semantic(task, result, fmt), output)
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
@@ -232,6 +239,21 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
     _write(render_plan(task.domain, task.problem, result, fmt), output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
+
+
+@contextmanager
+def _shape_cache(folder: str | None):
+    """Shape analyses kept in `folder` while the block runs (affpddl.semattach.shapes.parts); None: in memory only."""
+    if folder is None:
+        yield
+        return
+    from affpddl.semattach.shapes.parts import set_disk_cache
+
+    set_disk_cache(folder)
+    try:
+        yield
+    finally:
+        set_disk_cache(None)
 
 
 def _search(run, file: str, allow_none: bool = False):
@@ -262,6 +284,8 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
     from affpddl.semattach.interface import backend_for
 
     backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code)
+    world = getattr(getattr(backend, "builtin", None), "world", None)
+    _print_diagnostics(Diagnostic(Severity.WARNING, span, message) for message, span in getattr(world, "repairs", ()))
     expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
     return _search(expander.solve, domain_file, allow_none=explain), backend
 

@@ -10,6 +10,9 @@ Rows (all times wall-clock in this one run, on whatever else the machine is doin
   Whether it found a plan is shown with the time.
 - e2e subprocess: the same command as a child process (interpreter start-up and imports included); target
   1.5 s.  The same child gives the scenario's peak resident memory (its own ru_maxrss, from os.wait4).
+- e2e subprocess, --cache-dir: the same child with the opt-in shape-analysis cache (`--cache-dir`, a fresh
+  folder filled by one child first): what a second command on the same scene costs when its tools' CoACD
+  parts and superquadrics are read from disk instead of computed.  Same target.
 - planner overhead: in the warm run, time in Expander.solve outside the geometric queries (GeometricBackend.evaluate
   and .sample, timed) over the time inside them; target <= 2x.
 - scaling: bench/scenes.py's push-screwdriver scene with 200 extra candidate tools against 5 (warm runs, as
@@ -378,6 +381,16 @@ def main() -> None:
                     f"{kid['wall']:.2f} s, exit {kid['code']}", kid["wall"] <= TARGET_CHILD, cause)
                 row(f"peak memory: {problem.stem}", "report", f"{kid['rss']:.0f} MiB "
                     f"(imports alone {imports['rss']:.0f} MiB)", None)
+                cache = work / f"cache-{problem.stem}"
+                cmd = affpddl_command() + ["plan", str(DOMAIN), str(problem), "-o", str(work / "child.xml"),
+                                           "--timeout", str(limit), "--cache-dir", str(cache)]
+                child(cmd, limit + 60)  # fills the folder
+                kid = child(cmd, limit + 60)
+                row(f"e2e subprocess, --cache-dir: {problem.stem}", f"<= {TARGET_CHILD:g} s",
+                    f"{kid['wall']:.2f} s, exit {kid['code']} ({len(list(cache.glob('*.npz')))} analyses read)",
+                    kid["wall"] <= TARGET_CHILD,
+                    "" if kid["wall"] <= TARGET_CHILD else f"interpreter + imports {imports['wall']:.2f} s, then "
+                    f"planning with the shapes known ({warm['wall']:.2f} s warm in this process)")
 
             # scaling
             n_big = 40 if args.quick else 200

@@ -3,20 +3,29 @@
 The analysis sees one watertight surface: a compound body is first unioned (`union_primitives`, manifold3d
 booleans) so nothing downstream can read how its parts were listed. Decompositions are cached in memory,
 keyed by a hash of the mesh's vertices and faces and the decomposition settings.
+
+Opt-in, they are also kept on disk (`set_disk_cache(folder)`; `affpddl plan --cache-dir FOLDER`): one
+`.npz` file per analysis in that folder, named by the same key plus a digest of the analysis code and the
+CoACD and NumPy versions, so that a changed analysis never reads an old file. What is stored is the result
+exactly (float64 arrays, the fits' numbers), so a run that reads it answers as one that computes it. Without
+the option nothing is read or written outside the files the planner is given (tests/test_safety.py).
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import trimesh
 
 from .superquadric import Superquadric, fit_superquadric
 
-__all__ = ["Part", "PartAnalysis", "union_primitives", "mesh_key", "analyse_parts", "clear_cache", "cache_info"]
+__all__ = ["Part", "PartAnalysis", "union_primitives", "mesh_key", "analyse_parts", "clear_cache", "cache_info",
+           "set_disk_cache", "oriented_extents"]
 
 DEFAULT_THRESHOLD = 0.05  # notes: 0.05 separates a screwdriver's handle and shaft; an L splits into its 2 parts
 DEFAULT_POINTS = 600
@@ -75,9 +84,28 @@ def mesh_key(mesh: trimesh.Trimesh, **settings) -> str:
     return h.hexdigest()
 
 
+_EXTENTS: OrderedDict[str, tuple[float, float, float]] = OrderedDict()
+
+
+def oriented_extents(mesh: trimesh.Trimesh) -> tuple[float, float, float]:
+    """The extents of the mesh's oriented bounding box (trimesh's `bounding_box_oriented`), memoised by its
+    geometry: a scene's meshes are built anew for every plan, and the box costs a convex hull each."""
+    key = mesh_key(mesh)
+    out = _EXTENTS.pop(key, None)
+    if out is None:
+        out = tuple(float(e) for e in mesh.bounding_box_oriented.primitive.extents)
+    _EXTENTS[key] = out
+    while len(_EXTENTS) > 1024:
+        del _EXTENTS[next(iter(_EXTENTS))]
+    return out
+
+
 _CACHE: OrderedDict[str, PartAnalysis] = OrderedDict()
 _CACHE_SIZE = 256
 _STATS = {"hits": 0, "misses": 0}
+
+
+_DISK: dict = {"dir": None, "tag": None}
 
 
 def clear_cache() -> None:
@@ -86,7 +114,81 @@ def clear_cache() -> None:
 
 
 def cache_info() -> dict:
-    return {**_STATS, "size": len(_CACHE)}
+    return {**_STATS, "size": len(_CACHE), "disk": None if _DISK["dir"] is None else str(_DISK["dir"])}
+
+
+def set_disk_cache(folder: str | Path | None) -> None:
+    """Keep analyses in `folder` too (created if missing), or not at all on disk (None, the default)."""
+    _DISK["dir"] = None if folder is None else Path(folder)
+
+
+def _code_tag() -> str:
+    """What a stored analysis depends on besides the mesh and the settings: this code and the libraries'."""
+    if _DISK["tag"] is None:
+        from importlib.metadata import PackageNotFoundError, version
+
+        from . import superquadric
+
+        h = hashlib.sha1()
+        for f in (Path(__file__), Path(superquadric.__file__)):
+            h.update(f.read_bytes())
+        for dist in ("coacd", "numpy", "trimesh", "scipy"):
+            try:
+                h.update(f"{dist}={version(dist)};".encode())
+            except PackageNotFoundError:  # pragma: no cover
+                h.update(f"{dist}=?;".encode())
+        _DISK["tag"] = h.hexdigest()[:16]
+    return _DISK["tag"]
+
+
+def _disk_path(key: str) -> Path | None:
+    return None if _DISK["dir"] is None else _DISK["dir"] / f"parts-{key}-{_code_tag()}.npz"
+
+
+_SQ_FLOATS = ("sizes", "shape", "translation")
+
+
+def _load(path: Path, mesh, key: str, settings: dict) -> PartAnalysis | None:
+    """A stored analysis, or None (absent or unreadable: then it is computed again and rewritten)."""
+    import time
+
+    t0 = time.perf_counter()
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["key"]) != key:
+                return None
+            parts = []
+            for i in range(int(z["n"])):
+                sq = Superquadric(*(tuple(float(x) for x in z[f"{i}.{f}"]) for f in _SQ_FLOATS),
+                                  tuple(tuple(float(x) for x in row) for row in z[f"{i}.rotation"]),
+                                  float(z[f"{i}.cost"]), float(z[f"{i}.rms"]), int(z[f"{i}.nfev"]))
+                parts.append(Part(z[f"{i}.vertices"], z[f"{i}.faces"], z[f"{i}.points"], sq))
+    except (OSError, KeyError, ValueError, TypeError):
+        return None
+    return PartAnalysis(key, mesh, tuple(parts), time.perf_counter() - t0, settings)
+
+
+def _store(path: Path, result: PartAnalysis) -> None:
+    """Write the analysis (atomically: a reader sees the whole file or none); a folder that cannot be
+    written only costs the cache."""
+    arrays: dict[str, np.ndarray] = {"key": np.array(result.key), "n": np.array(len(result.parts))}
+    for i, part in enumerate(result.parts):
+        sq = part.superquadric
+        arrays.update({f"{i}.vertices": np.asarray(part.vertices), f"{i}.faces": np.asarray(part.faces),
+                       f"{i}.points": np.asarray(part.points), f"{i}.rotation": np.asarray(sq.rotation, float),
+                       f"{i}.cost": np.array(sq.cost), f"{i}.rms": np.array(sq.rms), f"{i}.nfev": np.array(sq.nfev)})
+        arrays.update({f"{i}.{f}": np.asarray(getattr(sq, f), float) for f in _SQ_FLOATS})
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
 
 
 def _decompose(mesh: trimesh.Trimesh, threshold: float, max_parts: int, mcts_iterations: int,
@@ -126,6 +228,15 @@ def analyse_parts(
         _STATS["hits"] += 1
         _CACHE.move_to_end(key)
         return _CACHE[key]
+    disk = _disk_path(key) if use_cache else None
+    if disk is not None and disk.is_file():
+        result = _load(disk, mesh, key, settings)
+        if result is not None:
+            _STATS["hits"] += 1
+            _CACHE[key] = result
+            while len(_CACHE) > _CACHE_SIZE:
+                _CACHE.popitem(last=False)
+            return result
     _STATS["misses"] += 1
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -141,4 +252,6 @@ def analyse_parts(
         _CACHE[key] = result
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
+        if disk is not None:
+            _store(disk, result)
     return result
