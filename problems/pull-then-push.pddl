@@ -17,11 +17,14 @@
     (obstacle wall-end :shape (box 0.01 0.11 0.06) :pose (1.155 0 0.78))
     (body can :shape (cylinder 0.033 0.122) :pose (0.90 0 0.811) :mass 0.3
           :properties ((rigidity true)))
-    ; a claw hammer: handle 0.300 × 0.032 × 0.025; head: neck, striking face, claw yawed 25° back
+    ; a claw hammer: handle 0.300 × 0.032 × 0.025; head: neck, striking face, claw yawed 25° back (its tip
+    ; toward the handle, as a claw curves: a pocket that keeps a pulled can against the handle)
     (body hammer
           :shape (compound (part (box 0.300 0.032 0.025) :pose (0.150 0 0))
                            (part (box 0.030 0.070 0.025) :pose (0.315 0 0))
                            (part (cylinder 0.015 0.030) :pose (0.315 0.050 0 1.5708 0 0))
-                           (part (box 0.022 0.055 0.012) :pose (0.300 -0.060 0 0 0 0.436)))
+                           (part (box 0.022 0.055 0.012) :pose (0.300 -0.060 0 0 0 -0.436)))
           :pose (0.45 -0.30 0.765) :mass 0.6 :properties ((rigidity true)))
+    ; beside the channel, behind its left wall: no straight line from the can in the channel; from its
+    ; axis about 0.1 m out of the mouth (x <= 0.70) a free one, along which a push takes it away from the robot
     (region aside :shape (box 0.12 0.12 0.12) :pose (0.95 0.30 0.811))))

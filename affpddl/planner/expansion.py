@@ -43,7 +43,7 @@ from affpddl.bt import model as bt
 from affpddl.model import model as m
 from affpddl.planner.regression import SearchLimit, SearchStats
 from affpddl.planner.relevance import Dependency, RelevanceIndex, dependencies_of
-from affpddl.planner.state import State, ground_atom, substitute, tuple_changes
+from affpddl.planner.state import CONTEXT, State, ground_atom, substitute, tuple_changes
 from affpddl.semattach.interface import Backend
 from affpddl.model.relations import builtin_relation
 
@@ -148,6 +148,14 @@ class Expander:
         self._changeable: dict[tuple, bool] = {}
         # the problem's initial state, or an observed one (re-expansion during execution)
         self.initial = initial if initial is not None else State(frozenset(problem.init))
+        # per action, the evaluators its preconditions bind: told to the attachments while they answer for that
+        # action's preconditions (a tool with both a flat end and a hook must not pass a push's conditions
+        # through its hook), as the value (CONTEXT, "needs") of the state they are asked in
+        self.needs: dict[str, str] = {
+            a.name: ",".join(sorted({domain.attachments[x.predicate.lower()].evaluator
+                                     for x in m.atoms_of(a.precondition) if x.predicate.lower() in domain.attachments}))
+            for a in domain.actions}
+        self._owners: dict[int, Act | None] = {}  # condition uid -> the action it is a precondition of
         self.condition_ids, self.action_ids = bt.leaf_ids(
             [p.name for p in domain.predicates.values()], [a.name for a in domain.actions]
         )
@@ -168,6 +176,15 @@ class Expander:
         if att is not None:
             return self.backend.evaluate(att.evaluator, atom.args, state)
         return atom in state.facts
+
+    def context(self, state: State, action: m.Action) -> State:
+        """The state as told to an attachment answering for `action` (CONTEXT: what its preconditions bind)."""
+        needs = self.needs.get(action.name)
+        return state.with_values({(CONTEXT, "needs"): needs}) if needs else state
+
+    def in_context(self, state: State, act: "Act | None") -> State:
+        """The state to evaluate the preconditions of `act` in (None: no action's: the goal's)."""
+        return state if act is None else self.context(state, act.action)
 
     def literal(self, cond: Cond, state: State) -> bool:
         return self.holds(cond.atom, state) != cond.negated
@@ -208,11 +225,13 @@ class Expander:
         return State(frozenset(facts), state.values).with_values(tuple_changes(act.action, binding))
 
     # ------------------------------------------------------------ ticking --
-    def to_bt(self, node, nodes: dict[str, object]) -> bt.Node:
+    def to_bt(self, node, nodes: dict[str, object], owner: "Act | None" = None) -> bt.Node:
+        """The tree to tick; `owner`: the action whose preconditions the node's conditions are."""
         if isinstance(node, Root):
             return bt.Sequence([self.to_bt(c, nodes) for c in node.children], reactive=True, name="Goal")
         if isinstance(node, Cond):
             nodes[str(node.uid)] = node
+            self._owners[node.uid] = owner
             pred = self.domain.predicate(node.atom.predicate)
             ports = tuple(zip(bt.port_names([p.name for p in pred.params]), node.atom.args))
             leaf = bt.Condition(self.condition_ids[pred.name], ports, str(node.uid))
@@ -223,8 +242,8 @@ class Expander:
             return bt.Action(self.action_ids[node.action.name], ports, str(node.uid))
         assert isinstance(node, PPA)
         return bt.ppa(
-            [self.to_bt(c, nodes) for c in node.post],
-            [self.to_bt(c, nodes) for c in node.pre],
+            [self.to_bt(c, nodes, owner) for c in node.post],  # the conditions it stands for: the owner's
+            [self.to_bt(c, nodes, node.action) for c in node.pre],
             self.to_bt(node.action, nodes),
             brought_down=[self.to_bt(a, nodes) for a in node.brought_down],
         )
@@ -238,13 +257,14 @@ class Expander:
 
         def condition_fn(leaf, state):
             cond = nodes[leaf.link]
-            value = self.holds(cond.atom, state)
+            value = self.holds(cond.atom, self.in_context(state, self._owners.get(cond.uid)))
             evaluations.append((cond.uid, value != cond.negated, len(executed)))
             return value
 
         def action_fn(leaf, state):
             act = nodes[leaf.link]
-            if not all(self.holds(a, state) != neg for a, neg in self.preconditions(act)):
+            told = self.in_context(state, act)
+            if not all(self.holds(a, told) != neg for a, neg in self.preconditions(act)):
                 return None
             executed.append(act)
             return self.apply(act, state)
@@ -426,12 +446,13 @@ class Expander:
                     seen.add(key)
                     candidates.append((rel, act))
         siblings = [s for i, s in enumerate(items) if i != index and isinstance(s, Cond)]
+        context = owner.action if owner is not None else None  # cond and its siblings are its preconditions
         accepted: list[tuple[int, int, Act, list[Cond]]] = []
         for rel, act in candidates:
             if (cond.atom, act.text) in above:
                 step.rejected.append(f"{act.text}: it is already expanded for {_literal(cond)} above (a cycle)")
                 continue
-            after = self.apply(act, state)
+            after = self.in_context(self.apply(act, state), context)
             if self.literal(cond, after) is False:
                 step.rejected.append(f"{act.text}: {_literal(cond)} would still be false after it")
                 continue
@@ -442,7 +463,8 @@ class Expander:
                     f"{act.text}: the dependent {', '.join(_literal(s) for s in broken)} would be false after it"
                 )
                 continue
-            unmet = [(atom, neg) for atom, neg in self.preconditions(act) if self.holds(atom, state) == neg]
+            told = self.in_context(state, act)
+            unmet = [(atom, neg) for atom, neg in self.preconditions(act) if self.holds(atom, told) == neg]
             stuck = next((atom for atom, neg in unmet if not self.changeable(atom)), None)
             if stuck is not None:
                 step.rejected.append(f"{act.text}: its precondition {stuck} is false and no action can change it")
@@ -473,7 +495,9 @@ class Expander:
                 if att is None:
                     step.rejected.append(f"{action.name}: relation '{dep.relation}' has no sampler to ground {value_param}")
                     return
-                values = self.backend.sample(att.evaluator, dep.entity[0], tuple(dep.params), state)
+                # the sampler grounds this action: told which (a push moves a body only away from the robot)
+                values = self.backend.sample(att.evaluator, dep.entity[0], tuple(dep.params),
+                                             self.context(state, action))
                 choices[value_param] = [str(v) for v in values]
                 step.relevant.append(
                     f"{dep.relation} grounds {value_param} of {action.name}: {', '.join(map(str, values)) or 'no candidate'}"

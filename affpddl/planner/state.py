@@ -15,6 +15,9 @@ from dataclasses import dataclass
 from affpddl.model import model as m
 
 UNKNOWN = "unknown"
+# The entity of the value (CONTEXT, "needs") the planner adds to the state while an attachment answers for an
+# action's precondition: the evaluators that action's preconditions bind, comma-separated (never a body's name)
+CONTEXT = "?context"
 
 
 @dataclass(frozen=True, slots=True)

@@ -84,8 +84,14 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 import pinocchio as pin
+from numpy.linalg._umath_linalg import solve1 as _solve  # the kernel of np.linalg.solve (one rhs)
 
-from .robot import RobotModel, coal
+try:  # np.clip's ufunc, without its Python dispatch (the IK loop clips every iteration)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - numpy < 2
+    from numpy.core.umath import clip as _clip
+
+from .robot import PairScreen, RobotModel, coal
 from .shapes.predicates import Region, ToolDescriptor
 
 __all__ = [
@@ -213,7 +219,7 @@ class _Solver:
     closest configuration found (stagnation stops it)."""
 
     def __init__(self, robot: RobotModel, exclude: Iterable[str] = (), seed: int = 0, w_rot: float = 3.0,
-                 damping: float = 1e-2, stats: Stats | None = None) -> None:
+                 damping: float = 1e-2, stats: Stats | None = None, shared: "_Collisions | None" = None) -> None:
         self.robot = robot
         m = self.m = robot.model
         self.d = m.createData()
@@ -245,16 +251,23 @@ class _Solver:
             L += float(np.linalg.norm(m.jointPlacements[jid].translation))
             jid = m.parents[jid]
         self.radius = L
-        # collision pairs, without those that involve an excluded obstacle
+        # the joint gripper_link hangs from: where a full pose puts its origin (gripper_link's pose minus
+        # `wrist_c`, in gripper_link's frame), and how far from the first joint the chain can carry it
+        iMf = fr.placement
+        self.wrist_c = iMf.rotation.T @ iMf.translation
+        self.wrist_off = float(np.linalg.norm(iMf.translation))
+        self.wrist_reach = L - self.wrist_off
+        # collision pairs, without those that involve an excluded obstacle (the collision data is shared by the
+        # solvers of one robot geometry: `off`, the excluded geometries, is applied to it before each check)
         ex = set(exclude)
         geom = robot.geom
-        names = [g.name for g in geom.geometryObjects]
-        self.geom = geom
-        self.gdata = pin.GeometryData(geom)
-        self.pairs = [k for k, cp in enumerate(geom.collisionPairs)
-                      if names[cp.first] not in ex and names[cp.second] not in ex]
+        sh = shared if shared is not None else _Collisions(geom)
+        self.geom, self.shared, self.gdata, self.names = geom, sh, sh.gdata, sh.names
+        self.off = frozenset(g for n in ex for g in sh.ids.get(n, ()))
+        hit = np.isin(sh.pair_ids, sorted(self.off)).any(axis=1) if self.off else np.zeros(len(sh.pair_ids), bool)
+        self.pairs = np.flatnonzero(~hit).tolist()
+        self._keep: np.ndarray | None = None  # pairs as a mask, for the screened checks
         self.all_pairs = len(self.pairs) == len(geom.collisionPairs)
-        self.names = names
 
     # -- configurations
     def random(self) -> np.ndarray:
@@ -282,6 +295,7 @@ class _Solver:
         g0, g1, g2 = (float(x) for x in R_goal[:, col])
         axis = mode in ("axis", "zaxis")
         w, I6, bidx, blo, bhi = self.w_rot, self.I6, self.bidx, self.blo, self.bhi
+        positive = self.damping > 0
         best_f, best = math.inf, (q, math.inf, math.inf)
         mark_f, mark_it = math.inf, 0  # the best f 10 iterations ago: < 2 % progress since ends the run
         e = np.empty(6)
@@ -323,9 +337,10 @@ class _Solver:
                 Jr -= a[:, None] * (a @ Jr)
             J[3:] *= w
             e[3:] *= w
-            dv = J.T @ np.linalg.solve(J @ J.T + I6, e)
+            A = J @ J.T + I6  # positive definite when damped: np.linalg.solve's kernel, without its checks
+            dv = J.T @ (_solve(A, e, signature="dd->d") if positive else np.linalg.solve(A, e))
             q = pin.integrate(m, q, dv)
-            q[bidx] = np.clip(q[bidx], blo, bhi)
+            q[bidx] = _clip(q[bidx], blo, bhi)
         return best
 
     def best_of(self, goal: pin.SE3, seeds: Sequence[np.ndarray], mode: str = "axis", **kw):
@@ -345,33 +360,61 @@ class _Solver:
         return out
 
     # -- collisions of the arm (excluded obstacles left out)
-    def collides(self, q: np.ndarray) -> bool:
-        self.stats.collisions += 1
+    def _near(self) -> list[int]:
+        """The pairs of `pairs` that can collide at the placements just computed (robot.PairScreen)."""
+        near = self.shared.screen().candidates(self.gdata, getattr(self.robot, "placement_version", None), self.d)
         if self.all_pairs:
-            return bool(pin.computeCollisions(self.m, self.d, self.geom, self.gdata, q, True))
-        pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
-        for k in self.pairs:
-            if pin.computeCollision(self.geom, self.gdata, k):
-                return True
-        return False
+            return near
+        keep = self._keep
+        if keep is None:
+            keep = self._keep = np.zeros(len(self.shared.pair_ids), bool)
+            keep[self.pairs] = True
+        return [k for k in near if keep[k]]
+
+    def collides(self, q: np.ndarray) -> bool:
+        """Whether any pair of `pairs` collides at q: pinocchio's loop over the active pairs (those of the
+        excluded geometries made inactive), the same checks in the same order as one computeCollision each;
+        in a scene of many obstacles, only over those whose boxes meet (robot.PairScreen), which answers the
+        same."""
+        self.stats.collisions += 1
+        if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS:
+            pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
+            for k in self._near():
+                if pin.computeCollision(self.geom, self.gdata, k):
+                    return True
+            return False
+        sh = self.shared
+        if sh.off != self.off:
+            for g in sh.off - self.off:
+                sh.gdata.setGeometryCollisionStatus(self.geom, g, True)
+            for g in self.off:
+                sh.gdata.setGeometryCollisionStatus(self.geom, g, False)
+            sh.off = self.off
+        return bool(pin.computeCollisions(self.m, self.d, self.geom, self.gdata, q, True))
 
     def colliding(self, q: np.ndarray) -> list[str]:
         self.stats.full_collisions += 1
         pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
         out = []
-        for k in self.pairs:
+        for k in (self._near() if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS else self.pairs):
             if pin.computeCollision(self.geom, self.gdata, k):
                 cp = self.geom.collisionPairs[k]
                 out.append(f"{self.names[cp.first]}–{self.names[cp.second]}")
         return out
 
     def free_ik(self, G: np.ndarray, seeds: Sequence[np.ndarray], rolls: Sequence[float] = (0.0,),
-                tol: float = 1e-3, rot_tol: float = 2e-3, give_up: float = 0.05, iters: int = 100):
+                tol: float = 1e-3, rot_tol: float = 2e-3, give_up: float = 0.05, iters: int = 100,
+                screen: bool = False):
         """Collision-free IK of gripper_link on the full pose G @ Rx(a), for a in `rolls` (rotation about the
         approach axis, which the palm's collisions depend on): (q or None, best error, colliding pairs of a
         reached solution, the roll found). Each seed is tried at every roll (turned to it by the wrist's roll joint
         when the arm has one)."""
         best_err, pairs = math.inf, []
+        if screen:  # a pose whose wrist lies beyond the arm's reach cannot be solved: no IK (the error: a bound)
+            gap = min(self.wrist_gap(G @ _rx(a)) for a in rolls)
+            if gap > tol + rot_tol * self.wrist_off + 1e-6:
+                self.stats.screened += 1
+                return None, gap, [], 0.0
         goals = [(a, _se3(G @ _rx(a))) for a in rolls]
         for n, q0 in enumerate(seeds):
             if n >= 3 and best_err > give_up:  # far out of reach: more seeds will not bring it in
@@ -397,6 +440,13 @@ class _Solver:
         y = pin.updateFramePlacement(self.m, self.d, self.fid).rotation[:, 1]
         return float(math.atan2(y @ G[:3, 2], y @ G[:3, 1]))
 
+    def wrist_gap(self, G: np.ndarray) -> float:
+        """How far beyond the arm's reach the full pose G puts the joint gripper_link hangs from (its origin is
+        fixed by G; the chain from the first joint reaches at most `wrist_reach` from it). A solution within
+        tol and rot_tol of G moves that point by at most tol + rot_tol·wrist_off: a larger gap has none."""
+        p = G[:3, 3] - G[:3, :3] @ self.wrist_c
+        return float(np.linalg.norm(p - self.centre)) - self.wrist_reach
+
     def screen(self, goal: pin.SE3) -> float:
         """A lower bound on the position residual: the distance of the goal outside the reach sphere."""
         return max(0.0, float(np.linalg.norm(goal.translation - self.centre)) - self.radius)
@@ -405,15 +455,48 @@ class _Solver:
 _SOLVERS: "weakref.WeakKeyDictionary[RobotModel, dict]" = weakref.WeakKeyDictionary()
 
 
+class _Collisions:
+    """What the solvers of one robot geometry share: one GeometryData (building one for a scene of many obstacles
+    costs more than most of the solves it serves), the geometry ids by name, the pairs' geometry ids, and the
+    geometries whose pairs are inactive in it now."""
+
+    def __init__(self, geom) -> None:
+        self.gdata = pin.GeometryData(geom)
+        self.names = [g.name for g in geom.geometryObjects]
+        self.ids: dict[str, list[int]] = {}
+        for gid, name in enumerate(self.names):
+            self.ids.setdefault(name, []).append(gid)
+        self.pair_ids = np.array([(cp.first, cp.second) for cp in geom.collisionPairs], dtype=int).reshape(-1, 2)
+        self.off: frozenset = frozenset()
+        self.geom = geom
+        self._screen: PairScreen | None = None
+
+    def screen(self) -> PairScreen:
+        if self._screen is None:
+            self._screen = PairScreen(self.geom, [r.security_margin for r in self.gdata.collisionRequests])
+        return self._screen
+
+
+_MAX_SOLVERS = 32  # per robot geometry (one per excluded set: a scene of many tools asks for one per tool)
+
+
 def _solver(robot: RobotModel, exclude: Iterable[str] = (), seed: int = 0, stats: Stats | None = None) -> _Solver:
-    """A `_Solver` for robot, reused while its geometry (names, collision pairs) is unchanged; reseeded."""
+    """A `_Solver` for robot, reused while its geometry (names, collision pairs, and the robot's count of
+    geometry changes: an attach and a detach leave the names as they were) is unchanged; reseeded."""
     ex = tuple(sorted(set(exclude)))
-    key = (ex, tuple(g.name for g in robot.geom.geometryObjects), len(robot.geom.collisionPairs))
+    gkey = (getattr(robot, "geometry_version", None), tuple(g.name for g in robot.geom.geometryObjects),
+            len(robot.geom.collisionPairs))
     per = _SOLVERS.setdefault(robot, {})
-    sv = per.get(key)
-    if sv is None:
+    if per.get("key") != gkey:
         per.clear()
-        sv = per[key] = _Solver(robot, ex, seed)
+        per.update(key=gkey, shared=_Collisions(robot.geom), solvers={})
+    solvers = per["solvers"]
+    sv = solvers.pop(ex, None)
+    if sv is None:
+        sv = _Solver(robot, ex, seed, shared=per["shared"])
+    solvers[ex] = sv  # the most recently used last
+    while len(solvers) > _MAX_SOLVERS:
+        del solvers[next(iter(solvers))]
     sv.rng = np.random.default_rng(seed)
     sv.stats = stats if stats is not None else Stats()
     return sv
@@ -1039,16 +1122,18 @@ class _Geometry:
 
 
 _GEOMS: dict = {}
+_GEOMS_SIZE = 256  # as many as the shape analyses kept (shapes.parts)
 
 
 def _geometry(mesh, axis) -> _Geometry:
     from .shapes.parts import mesh_key
     key = (mesh_key(mesh), tuple(np.round(axis, 9)))
-    g = _GEOMS.get(key)
+    g = _GEOMS.pop(key, None)
     if g is None:
-        if len(_GEOMS) > 64:
-            _GEOMS.clear()
-        g = _GEOMS[key] = _Geometry(mesh, np.asarray(axis, float))
+        g = _Geometry(mesh, np.asarray(axis, float))
+    _GEOMS[key] = g  # least recently used first: a scene of many tools keeps every tool's sections
+    while len(_GEOMS) > _GEOMS_SIZE:
+        del _GEOMS[next(iter(_GEOMS))]
     return g
 
 
@@ -1235,7 +1320,8 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
     lever they would be held at — need + margin, clamped to the use's levers — shortest first: a compact hold is
     easier to wield (less tool to swing past obstacles, less moment on the wrist) and leaves the arm room at
     the end of a pull, where the hand comes back toward the body; then end-on before side (the hold Algorithm 1
-    measured), then the +axis end first.
+    measured), then the deeper hook (the one reaching furthest beyond the shaft holds a body best), then the
+    +axis end first.
 
     `mesh` (the tool frame's mesh the descriptor came from) makes sections, the hook's inner face and the
     diameters exact; without it the shaft's thickness stands for the grip, the envelope for the diameter, the
@@ -1261,6 +1347,7 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
     check_w = proto.directions[1] < 0
 
     cands = []  # (sign, region, contact point, push direction, kind-specific note)
+    depth_of: dict[int, float] = {}  # a hook region (by id) -> how far it reaches beyond the shaft
     kind = proto.contact
     if kind in ("flat-end", "sharp-end"):
         attr = "flat" if kind == "flat-end" else "sharp"
@@ -1283,12 +1370,23 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
                 mid = geo.section(rear_q)
                 shaft_u = float(np.max(geo.lateral(mid, c_rear) @ u)) if len(mid) else 0.0
                 lat = geo.lateral(geo.V, c_rear) @ u
-                sel = geo.V[lat >= shaft_u + 0.5 * h.reach]
+                off = shaft_u + 0.5 * h.reach
+                sel = geo.V[lat >= off]
                 if len(sel):
-                    s_in = float(np.min(sel @ sd))  # the hook's face toward the grasp
-                    off = shaft_u + 0.5 * h.reach
+                    # the hook's face toward the grasp: the least axial coordinate of the surface beyond `off`,
+                    # over its vertices and the points where its edges cross lat = off (a slanted flat face,
+                    # such as a claw yawed back from its neck, has no vertex there: its corners alone put the
+                    # contact up to its slant too far out, and the face itself into the body)
+                    E = np.asarray(geo.mesh.edges_unique, dtype=int)
+                    la, lb = lat[E[:, 0]], lat[E[:, 1]]
+                    cross = (np.minimum(la, lb) < off) & (np.maximum(la, lb) > off)
+                    t_ = (off - la[cross]) / (lb[cross] - la[cross])
+                    P0, P1 = geo.V[E[cross, 0]], geo.V[E[cross, 1]]
+                    cut = P0 + t_[:, None] * (P1 - P0)
+                    s_in = float(np.min(np.concatenate([sel @ sd, cut @ sd])))  # the hook's face toward the grasp
                     base = c_rear + (s_in - float(c_rear @ sd)) * sd
                     pt = base + off * u
+            depth_of[id(h.region)] = float(h.reach)
             cands.append((h.sign, h.region, pt, -sd, f"hook at {'+' if h.sign > 0 else '-'}axis "
                                                    f"({h.reach * 1000:.0f} mm)"))
         if not cands:
@@ -1366,9 +1464,15 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
         p_long = p_lo
         p_short = p_lo + b_hi * ax
         rear_name = "-axis" if sign > 0 else "+axis"
+        # the width checked above: both box dimensions, or the thinnest extent (a flat tool passes edge-on)
+        fit_r = f"{across:.3f} m across"
+        if check_w and proto.link == "box":
+            fit_r = f"{box_dims[0]:.3f} × {box_dims[1]:.3f} m across ≤ {min(proto.width, proto.height):.3f} × " \
+                    f"{max(proto.width, proto.height):.3f} m"
+        elif check_w:
+            fit_r = f"{box_dims[0]:.3f} m at its thinnest ({across:.3f} m across) ≤ {proto.width:.3f} m"
         line_r = (f"usable: {label} forward, grasp {0:.0f}–{b_hi * 1000:.0f} mm from the {rear_name} end, "
-                  f"lever {full:.3f}–{full - b_hi:.3f} m ≥ {need:.3f} m, {across:.3f} m across"
-                  + (f" ≤ {proto.width:.3f} m" if check_w else "") + f", grip {grip * 1000:.0f} mm")
+                  f"lever {full:.3f}–{full - b_hi:.3f} m ≥ {need:.3f} m, {fit_r}, grip {grip * 1000:.0f} mm")
         seg = (tuple(float(x) for x in p_long), tuple(float(x) for x in p_short))
         uses.append(Use(kind, int(sign), region, tuple(float(x) for x in pt), tuple(float(x) for x in push),
                         tuple(float(x) for x in ax), seg, (float(full), float(full - b_hi)), float(across),
@@ -1379,7 +1483,8 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
     def order(u: Use):
         held = min(max(u.need + lever_margin, u.levers[1]), u.levers[0])
         return (0 if u.levers[0] >= u.need + lever_margin - 1e-9 else 1, round(held, 6),
-                0 if u.hold == "end-on" else 1, -u.sign, -round(u.levers[0], 6))
+                0 if u.hold == "end-on" else 1, -round(depth_of.get(id(u.region), 0.0), 3), -u.sign,
+                -round(u.levers[0], 6))
 
     uses.sort(key=order)
     rigid_ok = rigid is not False
@@ -1518,7 +1623,7 @@ def grasp_poses(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarra
             q = q_pre = None
             chosen, pre_pose, reason = "", None, ""
             if sv is not None:
-                q, err, pairs, _ = sv.free_ik(pick, sv.seeds(None, 1, starts))
+                q, err, pairs, _ = sv.free_ik(pick, sv.seeds(None, 1, starts), screen=True)
                 if q is None:
                     reason = (f"pick pose in collision ({', '.join(pairs[:3])})" if pairs
                               else f"pick pose out of reach (by {err:.3f} m)")
@@ -1644,7 +1749,7 @@ def _side_grasps(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarr
                 if not approaches:
                     reason = "finger pads in collision at every pre-pick pose"
                     break
-                q, err, pairs, _ = sv.free_ik(pick, sv.seeds(None, 1, starts))
+                q, err, pairs, _ = sv.free_ik(pick, sv.seeds(None, 1, starts), screen=True)
                 if q is None:
                     reason = (f"pick pose in collision ({', '.join(pairs[:3])})" if pairs
                               else f"pick pose out of reach (by {err:.3f} m)")
@@ -1667,7 +1772,7 @@ def _approach(sv: "_Solver", q: np.ndarray, approaches):
     ("", None, None, why) when none has one."""
     reason = ""
     for name, pre in approaches:
-        qp, _, pp, _ = sv.free_ik(pre, [q] + sv.seeds(None, 0, 2))
+        qp, _, pp, _ = sv.free_ik(pre, [q] + sv.seeds(None, 0, 2), screen=True)
         if qp is not None:
             return name, pre, qp, ""
         reason = f"no collision-free approach ({', '.join(pp[:3]) or 'out of reach'})"

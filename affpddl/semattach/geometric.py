@@ -34,13 +34,15 @@ from pathlib import Path
 
 import numpy as np
 
-from affpddl.planner.state import State
+from affpddl.planner.state import CONTEXT, State
 from affpddl.semattach.robot import RobotModel, pose_matrix
+from affpddl.semattach.shapes.parts import oriented_extents
 from affpddl.semattach.world import World
 
 POSE, EECONFIG, BOUNDEDNESS, TRUE = "pose", "eeconfig", "boundedness", "true"
 PUSH, PULL, GRASP = "push", "pull", "grasp"
 CONTACT = {PUSH: "flat-end", PULL: "hook"}  # the prototype's contact requirement per mode
+_EVALUATOR = {"flat-end": "has-flat-end", "hook": "has-hook"}  # the evaluator that asks for each contact
 ENGAGE_GAP = 0.015  # m between the contact and the object's surface at the engage pose
 CLEARANCE = 0.008  # m: every reach check keeps the arm (and a held tool) this far from everything else
 LIFT = 0.005  # m: grasps and tips kept this far above a support surface
@@ -103,11 +105,12 @@ class GeometricBackend:
         # what a tool must reach (the thesis's P); missing a tool lying on the table is not a reason for a tool
         self.focus = tuple(b for b in focus if b in self.world.bodies)
         self._pieces: dict[str, list[tuple[int, np.ndarray]]] = {}
-        for name, solid in self.world.solids.items():
-            for k, (shape, local) in enumerate(solid.pieces):
-                self.robot.add_obstacle(f"{name}#{k}", shape, solid.pose @ local)
-            self._pieces[name] = [(gid, local) for gid, (_, local) in
-                                  zip(self.robot.obstacle_ids(name), solid.pieces)]
+        with self.robot.adding():  # the collision pairs built once, not once per piece
+            for name, solid in self.world.solids.items():
+                for k, (shape, local) in enumerate(solid.pieces):
+                    self.robot.add_obstacle(f"{name}#{k}", shape, solid.pose @ local)
+                self._pieces[name] = [(gid, local) for gid, (_, local) in
+                                      zip(self.robot.obstacle_ids(name), solid.pieces)]
         self.base_poses = {name: self.world.solids[name].pose for name in self.world.bodies}
         self.sampled: dict[str, np.ndarray] = {}  # sampled pose name -> 4x4
         self.notes: list[str] = []  # decisions worth explaining (prototype, verdicts), in order, once each
@@ -115,6 +118,9 @@ class GeometricBackend:
         # what the shared collision model currently holds (the relaxed view shares it)
         self._shared: dict = {"placed": None, "attached": None}
         self._task_state: State | None = None  # the state the prototype's targets are read in
+        # tool -> how it is really held (set by an executor once it has grasped it): tool_in_hand's answer while
+        # held, so that the model stays the grasp taken when bodies move and the prototype would change
+        self.pinned: dict[str, HeldTool] = {}
 
     def relaxed_view(self) -> "GeometricBackend":
         """The same scene answered in relaxed mode (sharing the world, the robot and the shape caches)."""
@@ -274,22 +280,60 @@ class GeometricBackend:
         return score
 
     def _sample_straight_line_poses(self, body: str, params: tuple[str, ...], state: State) -> list[str]:
-        """Poses of the body joined to the region by a free straight line, easiest to reach first."""
+        """Poses of the body joined to the region by a free straight line, easiest to reach first; before them,
+        those one straight stroke away from where the body is (the intermediate pose of a two-stroke route:
+        a free line from its pose too, in the direction the action being grounded moves a body — a push away
+        from the robot, a pull toward it)."""
         if not params or params[0] not in self.world.regions or self.is_held(body, state):
             return []
-        key = ("f_sl", body, params[0], self._situation(state))
+        modes = self._context_modes(state)
+        sense = 0.0 if len(modes) != 1 else (1.0 if PUSH in modes else -1.0)
+        key = ("f_sl", body, params[0], self._situation(state), sense)
         if key not in self._memo:
             poses = self.poses(state)
-            poses = self.world.line_poses(body, params[0], poses, n=SAMPLES,
-                                          reachable=self._reach_score(poses[body][:3, 3]))
-            self._memo[key] = [self._name_pose(body, T) for T in poses]
+            score = self._reach_score(poses[body][:3, 3])
+            legs = self._one_stroke_poses(body, params[0], poses, score, sense)
+            found = self.world.line_poses(body, params[0], poses, n=SAMPLES, reachable=score)
+            found = [T for T in found if all(np.linalg.norm(T[:2, 3] - L[:2, 3]) > 0.01 for L in legs)]
+            self._memo[key] = [self._name_pose(body, T) for T in (legs + found)[:SAMPLES]]
         return self._memo[key]
+
+    def _one_stroke_poses(self, body: str, region: str, poses: dict, score, sense: float,
+                          n: int = SAMPLES // 2) -> list[np.ndarray]:
+        """Up to n poses of the body on its support, each joined by free straight lines both to its current
+        pose and to the region (highest `score` first): on 16 headings out of its pose (only those away from
+        the robot's base for sense +1, toward it for -1), every 0.04 m up to 0.6 m until the line is blocked."""
+        current = poses[body]
+        target = self.world.line_target(body, region, poses)
+        d = self.radial(current[:3, 3])
+        cands = []
+        for k in range(16):
+            u = np.array([math.cos(math.pi * k / 8), math.sin(math.pi * k / 8), 0.0])
+            if sense and float(u @ d) * sense <= 1e-9:
+                continue
+            for step in np.arange(0.04, 0.61, 0.04):
+                T = current.copy()
+                T[:3, 3] = current[:3, 3] + u * step
+                if not self.world.sweep_free(body, current, T, poses):
+                    break  # a straight stroke along this heading goes no further
+                if self.world.collides(body, T, poses) or self.world.support(body, T, poses) is None:
+                    continue
+                cands.append((-score(T[:3, 3]), float(step), k, T))
+        out: list[np.ndarray] = []
+        for _, _, _, T in sorted(cands, key=lambda c: c[:3]):
+            if len(out) >= n:
+                break
+            if self.world.sweep_free(body, T, target, poses):
+                out.append(T)
+        return out
 
     def _sample_reachable_poses(self, body: str, params: tuple[str, ...], state: State) -> list[str]:
         """Poses of the body, joined to its current pose by a free straight line on its support, at which
         the robot's current end effector reaches it; the nearest first.  Candidates lie on the line toward
-        the robot's base and on lines fanned out from it."""
-        if self.is_held(body, state):
+        the robot's base and on lines fanned out from it.  None for an action that pushes (the planner's
+        context: its preconditions ask for a flat end, not a hook): a push moves a body only away from the
+        base, not toward it."""
+        if self.is_held(body, state) or self._context_modes(state) == {PUSH}:
             return []
         robot = params[0] if params else self.robot_name
         key = ("reach-poses", body, robot, self._situation(state), self.held_tool(robot, state))
@@ -298,6 +342,7 @@ class GeometricBackend:
         poses = self.poses(state)
         current = poses[body]
         toward = -self.radial(current[:3, 3])
+        state = state.with_values({(CONTEXT, "needs"): ""})  # the reach check below: in any of the modes
         out: list[str] = []
         for step in np.arange(0.04, 0.61, 0.04):
             for angle in (0.0, 0.35, -0.35):
@@ -399,6 +444,16 @@ class GeometricBackend:
         heights = tuple(dict.fromkeys(round(lo + f * (hi - lo), 4) for f in HEIGHTS))
         rolls = ROLLS[:2] if mode == PUSH else ROLLS
         out = []
+        # the gripper is symmetric under a half turn about its push axis (the wrist's roll joint turns it), a
+        # tool held across it is not (the wrist stands on one side of it): its push tries the other half turns
+        more = [r for r in ROLLS if r not in rolls] if mode == PUSH and self._held_across(state) else []
+        for rolls in ((rolls, more) if more else (rolls,)):
+            out += self._stroke_frames(body, state, mode, T, heights, rolls, directions)
+        return out
+
+    def _stroke_frames(self, body: str, state: State, mode: str, T: np.ndarray, heights, rolls,
+                       directions) -> list[np.ndarray]:
+        out = []
         for direction in (self.motions(body, state, mode) if directions is None else directions):
             point = self.contact_point(body, T, direction)
             side = np.array([-direction[1], direction[0], 0.0])
@@ -412,6 +467,13 @@ class GeometricBackend:
                             c = point + side * shift
                             out.append(frame_along(np.array([c[0], c[1], z]), x, roll))
         return out
+
+    def _held_across(self, state: State) -> bool:
+        """The robot holds a tool for pushing across its gripper (a side hold)."""
+        tool = self.held_tool(self.robot_name, state)
+        held = self.tool_in_hand(tool, state) if tool is not None else None
+        grasp = held.grasps.get(PUSH) if held is not None else None
+        return grasp is not None and getattr(grasp, "hold", "") == "side"
 
     def gripper_contacts(self, mode: str) -> list[np.ndarray]:
         """The bare gripper's contact frames in gripper_link: fingertips push along x; a grasp centres it."""
@@ -461,12 +523,28 @@ class GeometricBackend:
         held = self.tool_in_hand(tool, state)
         return [] if held is None else [m for m in (PUSH, PULL) if held.contacts.get(m)]
 
+    def _stroke_modes(self, robot: str, state: State) -> list[str]:
+        """The held tool's modes for a reach check: while the planner asks for an action's precondition
+        (the state's (CONTEXT, needs)), only the contacts that action asks for (has-hook: pull, has-flat-end:
+        push), so that a tool with both does not pass a push's conditions through its hook."""
+        modes = self._modes(robot, state)
+        if self.held_tool(robot, state) is None:
+            return modes  # the bare hand: its own modes (a grasp reaches the body)
+        wanted = self._context_modes(state)
+        return [mode for mode in modes if mode in wanted] if wanted else modes
+
+    @staticmethod
+    def _context_modes(state: State) -> set[str]:
+        """The stroke modes the action the planner asks for wants (its preconditions' contacts); empty: any."""
+        needs = set(str(state.value(CONTEXT, "needs") or "").split(","))
+        return {mode for mode in (PUSH, PULL) if _EVALUATOR[CONTACT[mode]] in needs}
+
     def _can_reach_object(self, body: str, robot: str, state: State) -> bool:
         if self._task_state is None and self.held_tool(robot, state) is None:
             self._task_state = state
         if self.is_held(body, state) or body not in self.world.solids:
             return False
-        ok = any(self.reach_solution(body, robot, state, mode) is not None for mode in self._modes(robot, state))
+        ok = any(self.reach_solution(body, robot, state, mode) is not None for mode in self._stroke_modes(robot, state))
         return ok
 
     def pose_point(self, where: str) -> np.ndarray | None:
@@ -526,12 +604,15 @@ class GeometricBackend:
             for pitch in PITCHES:
                 x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
                 frames.extend(frame_along(point, x, roll) for roll in (ROLLS if mode == PULL else ROLLS[:2]))
+            if mode == PUSH and self._held_across(state):  # not symmetric under a half turn (engage_frames)
+                frames += [frame_along(point, direction * math.cos(p) + np.array([0.0, 0.0, -math.sin(p)]), roll)
+                           for p in PITCHES for roll in ROLLS[2:]]
         self._memo[key] = self._first_solution(frames, contacts)
         return self._memo[key]
 
     def _can_reach_pose(self, where: str, robot: str, state: State) -> bool:
         """The end effector's contact can be at the region's centre (or a sampled pose), in one of its modes."""
-        modes = [PUSH] if self.held_tool(robot, state) is None else self._modes(robot, state)
+        modes = [PUSH] if self.held_tool(robot, state) is None else self._stroke_modes(robot, state)
         return any(self.pose_solution(where, robot, state, mode) is not None for mode in modes)
 
     # --------------------------------------------------------------- tools --
@@ -633,6 +714,8 @@ class GeometricBackend:
         from its geometry, and the first use with a reachable grasp of the tool where it lies.  None: no mode."""
         from affpddl.semattach import augment
 
+        if tool in self.pinned:
+            return self.pinned[tool]
         solid = self.world.solids[tool]
         where = self.pose_of(tool, state) if state is not None else self.base_poses[tool]
         key = ("held", tool, tuple(np.round(where, 4).ravel()),
@@ -640,8 +723,10 @@ class GeometricBackend:
         if key in self._memo:
             return self._memo[key]
         held = HeldTool(tool, {}, {})
+        uses_of: dict[str, list] = {}  # mode -> the tool's usable ways for it, best first
+        needed: dict[str, float] = {}  # mode -> the added length its prototype asks for
         rigid = {"true": True, "false": False}.get(str(solid.properties.get("rigidity", "")).lower())
-        extent = float(max(solid.mesh.bounding_box_oriented.primitive.extents))
+        extent = max(oriented_extents(solid.mesh))  # memoised by the mesh's geometry
         for mode in (PUSH, PULL):
             proto = self.prototype(mode)
             if proto is None:
@@ -659,6 +744,7 @@ class GeometricBackend:
             self._note(f"{tool} for {mode}: " + "; ".join(verdict.reasons))
             if not verdict.accepted:
                 continue
+            uses_of[mode], needed[mode] = list(verdict.uses), proto.needed
             self._with_tool(None, None)
             if state is not None:
                 self.place(state, ignore=(tool,))
@@ -674,8 +760,40 @@ class GeometricBackend:
                     break
             else:
                 self._note(f"{tool} for {mode}: no use has a reachable grasp where it lies")
+        self._one_hold(tool, held, uses_of, needed)
         self._memo[key] = held if held.grasps else None
         return self._memo[key]
+
+    def _one_hold(self, tool: str, held: HeldTool, uses_of: dict[str, list], needed: dict[str, float]) -> None:
+        """Hold the tool one way for every mode where that hold serves them all: the grasp of the mode whose
+        prototype asks the most of a tool (ties: push) is kept for another mode when one of that mode's uses
+        admits it (the same hold and axis, the grasp point inside its grasp segment, a lever long enough):
+        the tool is not regrasped between strokes, a different part of it makes the contact (the thesis's
+        claw pulls, the back of the same hammer's head pushes)."""
+        import dataclasses
+
+        from affpddl.semattach import augment
+
+        if len(held.grasps) < 2:
+            return
+        first = max(held.grasps, key=lambda m: needed.get(m, 0.0))
+        g = held.grasps[first]
+        for other in [m for m in held.grasps if m != first]:
+            for use in uses_of.get(other, []):
+                ax = np.asarray(use.axis, dtype=float)
+                if use.hold != g.hold or float(ax @ np.asarray(g.use.axis, dtype=float)) < 1.0 - 1e-6:
+                    continue
+                t = float(np.asarray(g.grasp_point, dtype=float) @ ax)
+                lo, hi = sorted(float(np.asarray(p, dtype=float) @ ax) for p in use.grasp_segment)
+                lever = float(np.asarray(use.point, dtype=float) @ ax) - t
+                if not lo - 1e-6 <= t <= hi + 1e-6 or lever < use.need - 1e-9:
+                    continue
+                shared = dataclasses.replace(g, use=use, lever=lever, tip_in_gripper=None)
+                shared = dataclasses.replace(shared, tip_in_gripper=augment.tip_frame(shared))
+                held.grasps[other], held.contacts[other] = shared, [shared.tip_in_gripper]
+                self._note(f"{tool} for {other}: held as for {first} (grasp at {_fmt(g.grasp_point)}), contact "
+                           f"{use.contact} at {_fmt(use.point)}, lever {lever:.3f} m")
+                break
 
     def _with_tool(self, tool: str | None, state: State | None, mode: str | None = None) -> None:
         """Attach the held tool's collision geometry to the chain, as held for `mode` (or its first mode)."""
