@@ -8,6 +8,7 @@ Planning a scenario takes seconds (the geometry is real), so each is planned onc
 from __future__ import annotations
 
 import functools
+import re
 from pathlib import Path
 
 import behaviortreepy as btpy
@@ -26,11 +27,14 @@ ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"
 GOLDEN = ROOT / "tests" / "golden" / "scenarios"
 
-# scenario -> (the tool the plan must pick up, the motion it must make with it)
+# scenario -> the plan it must find; "@" stands for a pose the straight-line or reachable sampler drew
 PLANNED = {
-    "push-screwdriver": ("screwdriver", "push"),
-    "pull-skillet": ("skillet", "pull"),
-    "pull-umbrella": ("umbrella", "pull"),
+    "push-screwdriver": ["augment fetch screwdriver", "push can beyond fetch"],
+    "push-book": ["augment fetch book", "push can beyond fetch"],
+    "pull-skillet": ["augment fetch skillet", "pull can near fetch"],
+    "pull-umbrella": ["augment fetch umbrella", "pull can near fetch"],
+    "pick-hammer": ["augment fetch hammer", "pull can @ fetch", "drop hammer fetch", "pick-up can fetch"],
+    "pull-then-push": ["augment fetch hammer", "pull can @ fetch", "push can aside fetch"],
 }
 
 
@@ -51,10 +55,36 @@ def test_the_tree_is_the_golden_one(name):
 
 
 @pytest.mark.parametrize("name", sorted(PLANNED))
-def test_the_plan_augments_with_the_right_tool_and_then_acts(name):
-    tool, motion = PLANNED[name]
+def test_the_plan_has_the_decisions_the_scenario_must_show(name):
     _, _, result = planned(name)
-    assert result.plan == [("augment", ("fetch", tool)), (motion, ("can", result.plan[1][1][1], "fetch"))]
+    steps = [" ".join((action, *args)) for action, args in result.plan]
+    assert len(steps) == len(PLANNED[name]), steps
+    for step, expected in zip(steps, PLANNED[name]):
+        if "@" in expected:  # a sampled pose of the can, named "can@x,y" by the sampler
+            pattern = expected.replace("@", r"can@-?\d+\.\d+,-?\d+\.\d+")
+            assert re.fullmatch(pattern, step), (step, expected)
+        else:
+            assert step == expected
+
+
+def test_augment_is_rejected_for_the_pick_itself_the_hand_must_be_empty():
+    """Thesis §7.3.3: the pick needs an empty hand, a dependent sibling of canReachObj, so augmenting for the
+    pick is rejected; the hammer is taken up for the pull that brings the can within reach, then dropped."""
+    _, _, result = planned("pick-hammer")
+    reach = [step for step in result.trace if step.kind == "expand" and step.condition == "(canReachObj can fetch)"]
+    assert "(augment fetch hammer): the dependent (robotHandEmpty fetch) would be false after it" in reach[0].rejected
+    assert reach[0].chosen.startswith("(pull can can@")
+
+
+def test_the_hammer_pulls_with_its_claw_and_pushes_with_the_back_of_its_head():
+    """Thesis §7.3.3: no straight line to the region, so the claw pulls to an intermediate pose and the head's
+    flat back pushes from there, without a regrasp."""
+    _, backend, _ = planned("pull-then-push")
+    held = backend.tool_in_hand("hammer", None)
+    pull, push = held.grasps["pull"], held.grasps["push"]
+    assert pull.use.contact == "hook" and push.use.contact == "flat-end"
+    assert np.allclose(pull.grasp_point, push.grasp_point)  # one grasp serves both
+    assert np.linalg.norm(np.subtract(pull.use.point, push.use.point)) > 0.03  # two different parts of the head
 
 
 def test_the_screwdriver_is_held_by_its_shaft_and_pushes_with_its_handle():
@@ -64,7 +94,7 @@ def test_the_screwdriver_is_held_by_its_shaft_and_pushes_with_its_handle():
     grasp = held.grasps["push"]
     # the screwdriver's frame: handle over x in [-0.05, 0.05], shaft over [0.05, 0.20]
     assert grasp.use.contact == "flat-end" and grasp.use.point[0] < -0.045
-    assert 0.05 < grasp.grasp_point[0] < 0.20
+    assert 0.05 < grasp.grasp_point[0] <= 0.20 + 1e-6  # on the shaft, up to its very end
 
 
 def test_the_other_tools_are_judged_by_their_geometry():
@@ -116,6 +146,27 @@ def test_push_screwdriver_succeeds_in_simulation(tmp_path):
     assert gif.stat().st_size > 10_000
 
 
+@pytest.mark.parametrize("name", ["pull-skillet", "pull-umbrella"])
+def test_the_pulls_succeed_in_simulation(name):
+    """The planned tree run against PyBullet: the tool taken as planned (the open hand does not shove it), its
+    hook brought behind the can without the tool meeting the robot's own body (the umbrella's shaft swung
+    aside of the torso), and the can pulled into the region, read off the simulated world."""
+    from affpddl.sim.execute import Executor
+    from affpddl.sim.world import SimWorld
+
+    task, _, result = planned(name)
+    problem = ROOT / "problems" / f"{name}.pddl"
+    backend = backend_for(task.domain, task.problem, DOMAIN, problem, False).builtin
+    with SimWorld.from_scene(task.problem.scene, problem.parent) as sim:
+        outcome = Executor(task.domain, task.problem, backend, sim).execute(replans=0, first=result)
+        can = sim.body_pose("can")
+    assert outcome.success, outcome.reason
+    assert [r.executed for r in outcome.runs] == [["augment", "pull"]]
+    near = task.problem.scene.regions["near"]
+    assert all(abs(can[k, 3] - near.pose.position[k]) <= near.shape.size[k] / 2 for k in (0, 1))
+    assert abs(can[2, 3] - task.problem.scene.bodies["can"].pose.position[2]) < 0.01  # upright, on the table
+
+
 def test_render_draws_the_prototype_and_the_chosen_tool(tmp_path):
     from PIL import Image
 
@@ -131,13 +182,13 @@ def test_render_draws_the_prototype_and_the_chosen_tool(tmp_path):
     assert svg.read_text().startswith("<svg") or "<svg" in svg.read_text()[:200]
 
 
-def _execute_with_the_can_moved_to(x: float, y: float, monkeypatch=None):
-    """Run push-screwdriver in simulation, moving the can to (x, y) right after Augment."""
+def _execute_with_the_can_moved_to(x: float, y: float, monkeypatch=None, name: str = "push-screwdriver"):
+    """Run a scenario in simulation, moving the can to (x, y) right after Augment."""
     from affpddl.sim.execute import Executor
     from affpddl.sim.world import SimWorld
 
-    task, _, result = planned("push-screwdriver")
-    problem = ROOT / "problems" / "push-screwdriver.pddl"
+    task, _, result = planned(name)
+    problem = ROOT / "problems" / f"{name}.pddl"
     backend = backend_for(task.domain, task.problem, DOMAIN, problem, False).builtin
     starts = []
     if monkeypatch is not None:  # record the state every re-expansion starts from
@@ -164,19 +215,32 @@ def _execute_with_the_can_moved_to(x: float, y: float, monkeypatch=None):
 def test_the_tree_reacts_to_the_can_moved_mid_run():
     """Moved back along the channel after the grasp: every condition is re-read on the simulated world at the
     next tick, and the push starts from where the can now is."""
-    outcome, _, can = _execute_with_the_can_moved_to(0.82, 0.0)
+    scene = planned("push-screwdriver")[0].problem.scene
+    x0, y0 = scene.bodies["can"].pose.position[:2]
+    beyond = scene.regions["beyond"]
+    outcome, _, can = _execute_with_the_can_moved_to(x0 - 0.05, y0)
     assert outcome.success and outcome.runs[0].executed == ["augment", "push"]
-    assert 0.92 <= can[0, 3] <= 1.00
+    half = beyond.shape.size[0] / 2
+    assert beyond.pose.position[0] - half <= can[0, 3] <= beyond.pose.position[0] + half
 
 
 def test_a_failing_tree_is_re_expanded_from_the_observed_state(monkeypatch):
-    """Moved out of the channel to the robot's side of the barrier: the straight line through the slot is
-    gone, the tree fails, and the task is planned again from the observed state — the screwdriver in the
-    hand, the can where the simulator has it (the plan found there, if any, is run as a new tree)."""
-    outcome, starts, _ = _execute_with_the_can_moved_to(0.62, 0.14, monkeypatch)
-    assert outcome.runs[0].status == "FAILURE"
+    """pull-skillet, the can pushed 8 cm deeper into the channel once the skillet is in the hand: the pan no
+    longer reaches behind it, the tree fails (its only way to a hook, Augment, needs an empty hand), and the task
+    is planned again from the observed state — the skillet in the hand, the can where the simulator has it.  The
+    new plan puts the skillet down and takes the umbrella, whose crook reaches that far; its tree, run from
+    there, pulls the can into the region."""
+    scene = planned("pull-skillet")[0].problem.scene
+    x0, y0 = scene.bodies["can"].pose.position[:2]
+    outcome, starts, can = _execute_with_the_can_moved_to(x0 + 0.08, y0, monkeypatch, name="pull-skillet")
+    assert outcome.runs[0].status == "FAILURE" and outcome.runs[0].executed == ["augment"]
     assert starts, "no re-expansion from an observed state"
     observed = starts[0]
-    assert observed.value("fetch", "eeconfig") == "screwdriver" and observed.value("screwdriver", "boundedness") == "true"
+    assert observed.value("fetch", "eeconfig") == "skillet" and observed.value("skillet", "boundedness") == "true"
     assert observed.value("can", "pose") is None  # the can's pose is the simulator's, not a symbolic one
-    assert outcome.reason.startswith("re-planning found no plan") or len(outcome.runs) == 2
+    assert len(outcome.runs) == 2 and outcome.runs[1].status == "SUCCESS", outcome.reason
+    assert [name for name, _ in outcome.runs[1].plan] == ["drop", "augment", "pull"]
+    assert outcome.runs[1].plan[1][1] == ("fetch", "umbrella")
+    assert outcome.success, outcome.goals
+    near = scene.regions["near"]  # the can inside it, read off the simulated world
+    assert all(abs(can[k, 3] - near.pose.position[k]) <= near.shape.size[k] / 2 for k in (0, 1))

@@ -29,8 +29,9 @@ PUSH = ROOT / "problems" / "push-screwdriver.pddl"
 SCREWDRIVER = """    (body screwdriver
           :shape (compound (part (cylinder 0.016 0.100) :pose (0 0 0 0 1.5708 0))
                            (part (cylinder 0.003 0.150) :pose (0.125 0 0 0 1.5708 0)))
-          :pose (0.60 0.30 0.766 0 0 -1.5708) :mass 0.1 :properties ((rigidity true)))
+          :pose (0.60 -0.50 0.876 0 0 3.1416) :mass 0.1 :properties ((rigidity true)))
 """
+BOOK_TOP = 0.860  # the screwdriver lies on the book
 
 
 def _edit(text: str, edits: list[tuple[str, str]]) -> str:
@@ -41,15 +42,16 @@ def _edit(text: str, edits: list[tuple[str, str]]) -> str:
 
 
 def _driver(name: str, *, handle_radius: float = 0.016, shaft_length: float = 0.150,
-            pose: str = "0.60 0.30 0.766 0 0 -1.5708") -> str:
-    """A screwdriver-like body: a handle 0.100 long and a shaft Ø0.006 along its +x."""
-    z = max(handle_radius, 0.003) - 0.016 + 0.766  # resting on the table whatever the handle's radius
-    x, y, _, *rest = pose.split()
+            at: tuple[float, float, float] = (0.60, -0.50, 3.1416), support: float = BOOK_TOP) -> str:
+    """A screwdriver-like body, a handle 0.100 long and a shaft Ø0.006 along its +x, lying at (x, y, yaw)
+    on a surface `support` m high."""
+    x, y, yaw = at
     return (f"    (body {name}\n"
             f"          :shape (compound (part (cylinder {handle_radius:.4f} 0.100) :pose (0 0 0 0 1.5708 0))\n"
             f"                           (part (cylinder 0.003 {shaft_length:.3f}) "
             f":pose ({0.05 + shaft_length / 2:.4f} 0 0 0 1.5708 0)))\n"
-            f"          :pose ({x} {y} {z:.4f} {' '.join(rest)}) :mass 0.1 :properties ((rigidity true)))\n")
+            f"          :pose ({x} {y} {support + handle_radius:.4f} 0 0 {yaw}) :mass 0.1 "
+            f":properties ((rigidity true)))\n")
 
 
 @functools.lru_cache(maxsize=None)
@@ -87,9 +89,11 @@ def test_renaming_every_object_changes_nothing_but_the_names(tmp_path):
 
 
 def test_a_tool_moved_elsewhere_on_the_table_is_still_chosen_and_works(tmp_path):
-    """The screwdriver lies elsewhere and turned another way: the same decision, a new grasp, and the push
-    succeeds in simulation."""
-    path = _variant(tmp_path, "moved", [(SCREWDRIVER, _driver("screwdriver", pose="0.52 0.36 0.766 0 0 -2.2"))])
+    """The screwdriver lies elsewhere, on a shelf of its own on the other side and turned another way: the
+    same decision, a new grasp, and the push succeeds in simulation."""
+    shelf = "    (obstacle shelf :shape (box 0.14 0.14 0.08) :pose (0.62 0.28 0.79))\n"
+    path = _variant(tmp_path, "moved", [(SCREWDRIVER, shelf + _driver("screwdriver", at=(0.64, 0.28, 2.9),
+                                                                          support=0.83))])
     result, backend = _plan(path)
     assert _chosen(result) == "screwdriver"
     outcome = CliRunner().invoke(main, ["simulate", str(DOMAIN), path])
@@ -111,8 +115,8 @@ def test_of_two_look_alike_screwdrivers_the_one_whose_handle_passes_the_slot_is_
     """Two screwdrivers differing in one dimension: a handle Ø0.07 m cannot pass the 0.05 m slot, Ø0.032
     can. driver-a is declared first (so the search meets it first): made thick, driver-b is chosen; made
     like driver-b, driver-a is — its handle is the only cause."""
-    edits = [(SCREWDRIVER, _driver("driver-a", handle_radius=radius, pose="0.52 0.18 0.766 0 0 1.5708")
-              + _driver("driver-b")),
+    edits = [(SCREWDRIVER, _driver("driver-a", handle_radius=radius, at=(0.60, -0.455, 3.1416))
+              + _driver("driver-b", at=(0.60, -0.545, 3.1416))),
              ("can screwdriver book", "can driver-a driver-b book")]
     path = _variant(tmp_path, "alike", edits)
     result, backend = _plan(path)

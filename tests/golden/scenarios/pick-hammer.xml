@@ -1,0 +1,100 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<root BTCPP_format="4" main_tree_to_execute="MainTree">
+  <BehaviorTree ID="MainTree">
+    <ReactiveSequence name="Goal">
+      <ReactiveFallback>
+        <isHolding o="can" r="fetch"/>
+        <ReactiveSequence>
+          <ReactiveFallback>
+            <Sequence name="PostConditionTree">
+              <canReachObj o="can" r="fetch"/>
+              <objectAtPose o="can" p="can@0.820,0.000"/>
+            </Sequence>
+            <ReactiveSequence>
+              <ReactiveFallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasHook name="hasHook*1" r="fetch"/>
+                  <canReachPose name="canReachPose*2" p="can@0.820,0.000" r="fetch"/>
+                </Sequence>
+                <Sequence>
+                  <ReactiveSequence>
+                    <robotHandEmpty r="fetch"/>
+                    <canReachObj o="hammer" r="fetch"/>
+                    <augment r="fetch" t="hammer"/>
+                  </ReactiveSequence>
+                  <pull name="pull*3" o="can" p="can@0.820,0.000" r="fetch"/>
+                </Sequence>
+              </ReactiveFallback>
+              <hasHook name="hasHook*1" r="fetch"/>
+              <isSlidable o="can"/>
+              <straightLineExists o="can" p="can@0.820,0.000"/>
+              <canReachPose name="canReachPose*2" p="can@0.820,0.000" r="fetch"/>
+              <pull name="pull*3" o="can" p="can@0.820,0.000" r="fetch"/>
+            </ReactiveSequence>
+          </ReactiveFallback>
+          <ReactiveFallback>
+            <robotHandEmpty r="fetch"/>
+            <ReactiveSequence>
+              <isHolding o="hammer" r="fetch"/>
+              <drop o="hammer" r="fetch"/>
+            </ReactiveSequence>
+          </ReactiveFallback>
+          <isObjectFree o="can"/>
+          <pick-up o="can" r="fetch"/>
+        </ReactiveSequence>
+      </ReactiveFallback>
+    </ReactiveSequence>
+  </BehaviorTree>
+  <TreeNodesModel>
+    <Action ID="augment">
+      <input_port name="r"/>
+      <input_port name="t"/>
+    </Action>
+    <Action ID="drop">
+      <input_port name="o"/>
+      <input_port name="r"/>
+    </Action>
+    <Action ID="pick-up">
+      <input_port name="o"/>
+      <input_port name="r"/>
+    </Action>
+    <Action ID="pull">
+      <input_port name="o"/>
+      <input_port name="p"/>
+      <input_port name="r"/>
+    </Action>
+    <Condition ID="canReachObj">
+      <input_port name="o"/>
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="canReachPose">
+      <input_port name="p"/>
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="hasHook">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="isHolding">
+      <input_port name="o"/>
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="isObjectFree">
+      <input_port name="o"/>
+    </Condition>
+    <Condition ID="isSlidable">
+      <input_port name="o"/>
+    </Condition>
+    <Condition ID="objectAtPose">
+      <input_port name="o"/>
+      <input_port name="p"/>
+    </Condition>
+    <Condition ID="robotHandEmpty">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="straightLineExists">
+      <input_port name="o"/>
+      <input_port name="p"/>
+    </Condition>
+  </TreeNodesModel>
+</root>

@@ -1,0 +1,89 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<root BTCPP_format="4" main_tree_to_execute="MainTree">
+  <BehaviorTree ID="MainTree">
+    <ReactiveSequence name="Goal">
+      <ReactiveFallback>
+        <objectAtPose o="can" p="aside"/>
+        <ReactiveSequence>
+          <ReactiveFallback>
+            <Sequence name="PostConditionTree">
+              <canReachObj o="can" r="fetch"/>
+              <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+              <canReachPose name="canReachPose*2" p="aside" r="fetch"/>
+            </Sequence>
+            <Sequence>
+              <ReactiveSequence>
+                <robotHandEmpty r="fetch"/>
+                <canReachObj o="hammer" r="fetch"/>
+                <augment r="fetch" t="hammer"/>
+              </ReactiveSequence>
+              <push name="push*3" o="can" p="aside" r="fetch"/>
+            </Sequence>
+          </ReactiveFallback>
+          <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+          <isSlidable o="can"/>
+          <ReactiveFallback>
+            <Sequence name="PostConditionTree">
+              <straightLineExists o="can" p="aside"/>
+              <objectAtPose o="can" p="can@0.700,0.000"/>
+            </Sequence>
+            <ReactiveSequence>
+              <canReachObj o="can" r="fetch"/>
+              <hasHook r="fetch"/>
+              <isSlidable o="can"/>
+              <straightLineExists o="can" p="can@0.700,0.000"/>
+              <canReachPose p="can@0.700,0.000" r="fetch"/>
+              <pull o="can" p="can@0.700,0.000" r="fetch"/>
+            </ReactiveSequence>
+          </ReactiveFallback>
+          <canReachPose name="canReachPose*2" p="aside" r="fetch"/>
+          <push name="push*3" o="can" p="aside" r="fetch"/>
+        </ReactiveSequence>
+      </ReactiveFallback>
+    </ReactiveSequence>
+  </BehaviorTree>
+  <TreeNodesModel>
+    <Action ID="augment">
+      <input_port name="r"/>
+      <input_port name="t"/>
+    </Action>
+    <Action ID="pull">
+      <input_port name="o"/>
+      <input_port name="p"/>
+      <input_port name="r"/>
+    </Action>
+    <Action ID="push">
+      <input_port name="o"/>
+      <input_port name="p"/>
+      <input_port name="r"/>
+    </Action>
+    <Condition ID="canReachObj">
+      <input_port name="o"/>
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="canReachPose">
+      <input_port name="p"/>
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="hasFlatEnd">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="hasHook">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="isSlidable">
+      <input_port name="o"/>
+    </Condition>
+    <Condition ID="objectAtPose">
+      <input_port name="o"/>
+      <input_port name="p"/>
+    </Condition>
+    <Condition ID="robotHandEmpty">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="straightLineExists">
+      <input_port name="o"/>
+      <input_port name="p"/>
+    </Condition>
+  </TreeNodesModel>
+</root>

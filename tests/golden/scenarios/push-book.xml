@@ -1,0 +1,68 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<root BTCPP_format="4" main_tree_to_execute="MainTree">
+  <BehaviorTree ID="MainTree">
+    <ReactiveSequence name="Goal">
+      <ReactiveFallback>
+        <objectAtPose o="can" p="beyond"/>
+        <ReactiveSequence>
+          <ReactiveFallback>
+            <Sequence name="PostConditionTree">
+              <canReachObj o="can" r="fetch"/>
+              <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+              <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+            </Sequence>
+            <Sequence>
+              <ReactiveSequence>
+                <robotHandEmpty r="fetch"/>
+                <canReachObj o="book" r="fetch"/>
+                <augment r="fetch" t="book"/>
+              </ReactiveSequence>
+              <push name="push*3" o="can" p="beyond" r="fetch"/>
+            </Sequence>
+          </ReactiveFallback>
+          <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+          <isSlidable o="can"/>
+          <straightLineExists o="can" p="beyond"/>
+          <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+          <push name="push*3" o="can" p="beyond" r="fetch"/>
+        </ReactiveSequence>
+      </ReactiveFallback>
+    </ReactiveSequence>
+  </BehaviorTree>
+  <TreeNodesModel>
+    <Action ID="augment">
+      <input_port name="r"/>
+      <input_port name="t"/>
+    </Action>
+    <Action ID="push">
+      <input_port name="o"/>
+      <input_port name="p"/>
+      <input_port name="r"/>
+    </Action>
+    <Condition ID="canReachObj">
+      <input_port name="o"/>
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="canReachPose">
+      <input_port name="p"/>
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="hasFlatEnd">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="isSlidable">
+      <input_port name="o"/>
+    </Condition>
+    <Condition ID="objectAtPose">
+      <input_port name="o"/>
+      <input_port name="p"/>
+    </Condition>
+    <Condition ID="robotHandEmpty">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="straightLineExists">
+      <input_port name="o"/>
+      <input_port name="p"/>
+    </Condition>
+  </TreeNodesModel>
+</root>
