@@ -158,6 +158,27 @@ def test_mesh_body_and_mesh_obstacle(scene, tmp_path):
         assert sim.contacts("hook", "table")
 
 
+def test_an_open_mesh_body_is_the_planners_repaired_surface(scene, tmp_path):
+    """A body mesh with a hole (a box without its top): the simulator takes the closed surface the planner's world
+    repaired (`load_mesh`), scaled once, and builds its pieces in well under a second; CoACD on the open surface
+    itself took minutes."""
+    import time
+
+    trimesh = pytest.importorskip("trimesh")
+    box = trimesh.creation.box((0.03, 0.03, 0.05))
+    top = np.nonzero(box.face_normals[:, 2] > 0.9)[0]
+    trimesh.Trimesh(box.vertices, np.delete(box.faces, top, axis=0), process=False).export(tmp_path / "open.stl")
+    body = sc.Body("cup", sc.Mesh(str(tmp_path / "open.stl"), (2.0, 2.0, 2.0)), sc.Pose((0.80, 0.35, 0.80)), 0.2)
+    world = dataclasses.replace(scene, bodies={**scene.bodies, "cup": body})
+    t0 = time.perf_counter()
+    with SimWorld.from_scene(world, tmp_path) as sim:
+        built = time.perf_counter() - t0
+        sim.settle(1.0)
+        z = sim.body_pose("cup")[2, 3]
+    assert built < 10.0, f"building the world took {built:.1f} s"
+    assert abs(z - (0.75 + 0.05)) < 2e-3  # scaled once: 0.10 m tall, resting on the table top at 0.75
+
+
 # --------------------------------------------------------------------------------------------------- motion --
 def test_bare_gripper_pushes_a_block_and_nothing_else_moves(scene, model):
     # A 0.12 m cube on the open table, pushed along +x by the fingertips at 0.10 m above the table.
@@ -229,6 +250,59 @@ def test_held_tool_follows_the_gripper_and_pushes_the_can(sim, model):
     assert d[0] > 0.02  # pushed along the channel
     assert abs(d[1]) < 0.01
     assert sim.detach() == "screwdriver" and sim.held() is None
+
+
+def test_the_open_hand_takes_a_tool_without_shoving_it(sim, model):
+    """The model's fingers are fixed closed; moving in to grasp, they would push the tool ahead of them.  With
+    `reach_around` the hand passes around it: the tool is where it lay when the grasp closes."""
+    tool = sim.body_pose("screwdriver")
+    across = tool[:3, 1].copy()
+    across[2] = 0.0
+    down = np.array([0.0, 0.0, -1.0])
+    R = np.column_stack([down, across / np.linalg.norm(across), np.cross(down, across / np.linalg.norm(across))])
+    grip = _pose_at(R, tool[:3, 3] + np.array([0.0, 0.0, 0.02]))  # from above, the fingers across the handle
+    above = grip.copy()
+    above[2, 3] += 0.08
+    q = _reach(model, above)
+    sim.set_arm(model.to_angles(q))
+    sim.settle(0.2)
+    before = sim.body_pose("screwdriver")
+    sim.reach_around("screwdriver")
+    assert sim.move_linear(model, q, grip, n=10, check_model_collisions=False), sim.last_failure
+    assert np.linalg.norm(sim.body_pose("screwdriver")[:3, 3] - before[:3, 3]) < 1e-3
+    sim.attach("screwdriver")
+    assert sim.held() == "screwdriver"
+
+
+def test_the_motion_checks_bound_a_held_tool_and_keep_it_off_the_robot(model):
+    """plan_path's segment checks: no point of the arm or of a held tool moves more than the lever bound
+    says between two checks; and a tool swung into the robot's own body is a collision there, which the
+    reach checks (tool against obstacles only) do not see."""
+    import coal
+
+    from affpddl.semattach.motion import Collisions, lever_arms
+
+    rng = np.random.default_rng(1)
+    bare = lever_arms(model)
+    rod = pose_matrix((-0.35, 0.0, 0.0))  # a 0.9 m rod held at 0.1 m from its front end, pointing back
+    model.attach([(coal.Box(0.9, 0.02, 0.02), rod)], name="held")
+    try:
+        levers = lever_arms(model)
+        assert np.all(levers > bare + 0.3)
+        for _ in range(50):
+            a = rng.uniform(model.lower, model.upper)
+            b = a + rng.uniform(-0.2, 0.2, len(a))
+            far = pose_matrix((-0.8, 0.0, 0.0))  # the rod's far end, in gripper_link
+            pa = model.fk(model.from_angles(a)) @ far
+            pb = model.fk(model.from_angles(b)) @ far
+            assert np.linalg.norm(pa[:3, 3] - pb[:3, 3]) <= levers @ np.abs(b - a) + 1e-9
+        # the hand in front of the chest, the rod pointing back into the torso
+        q = _reach(model, _pose_at(np.eye(3), (0.80, 0.0, 1.0)))
+        free_start = _reach(model, _pose_at(np.eye(3), (1.0, 0.0, 1.0)))
+        assert not model.in_collision(q)  # the reach check: the rod meets no obstacle
+        assert Collisions(model, free_start)(q)  # the motion check: it is in the torso
+    finally:
+        model.detach()
 
 
 # ---------------------------------------------------------------------------------------------- pictures --

@@ -714,7 +714,7 @@ class GeometricBackend:
         from its geometry, and the first use with a reachable grasp of the tool where it lies.  None: no mode."""
         from affpddl.semattach import augment
 
-        if tool in self.pinned:
+        if tool in self.pinned and state is not None and self.is_held(tool, state):
             return self.pinned[tool]
         solid = self.world.solids[tool]
         where = self.pose_of(tool, state) if state is not None else self.base_poses[tool]

@@ -24,8 +24,9 @@ compound is that of its bounding box.  A compound is one multibody whose collisi
 of mass; the offset (and the principal axes) are stored per body and `body_pose` returns the pose of the scene
 body's own frame, `set_body_pose` takes one.
 
-Meshes: read with trimesh and scaled.  An obstacle's mesh is used as it is (a concave triangle mesh, which
-PyBullet allows for static bodies only); a body's mesh is split into convex pieces by CoACD (or used as its convex
+Meshes: read, scaled and repaired as the planner's world reads them (`affpddl.semattach.world.load_mesh`: an
+open surface is closed there, so CoACD here works on the same closed surface).  An obstacle's mesh is used as it
+is (a concave triangle mesh, which PyBullet allows for static bodies only); a body's mesh is split into convex pieces by CoACD (or used as its convex
 hull when it is convex already, or when `mesh_pieces="hull"`), each written to a temporary OBJ.  PyBullet pads
 mesh shapes with a collision margin of about 1 mm (a mesh body would rest 1 mm above the table); a body with mesh
 pieces gets `MESH_MARGIN` = 0.1 mm instead.
@@ -122,6 +123,7 @@ ROLLING_FRICTION = 1e-3  # m: rolling resistance of bodies (Bullet lets a lying 
 MESH_MARGIN = 1e-4  # m: the collision margin of mesh shapes (PyBullet's default, ~1 mm, lifts them off a table)
 POSITION_GAIN = 0.3  # PyBullet motor kp (fraction of the position error corrected per step)
 VELOCITY_GAIN = 1.0  # kd: the interpolated velocity is fed forward in full
+ACCELERATION = 1.5  # rad/s² (m/s²): the joints' acceleration limit for smooth joint-space moves (as Fetch's MoveIt)
 
 PALETTE = (  # body colours, in the scene's order (RGBA)
     (0.86, 0.20, 0.18, 1.0), (0.20, 0.47, 0.80, 1.0), (0.95, 0.65, 0.10, 1.0), (0.30, 0.68, 0.30, 1.0),
@@ -336,15 +338,11 @@ def _shape_pieces(shape, base_dir: Path | None, tmp: Path, *, static: bool, mesh
 
 
 def _mesh_pieces(shape, base_dir, tmp: Path, *, static: bool, mesh_pieces: str, pose: np.ndarray) -> list[_Piece]:
-    import trimesh
+    from affpddl.semattach.world import load_mesh
 
-    path = Path(shape.path)
-    if not path.is_absolute() and base_dir is not None:
-        path = Path(base_dir) / path
-    mesh = trimesh.load(str(path), force="mesh")
-    S = np.eye(4)
-    S[0, 0], S[1, 1], S[2, 2] = shape.scale
-    mesh.apply_transform(S)
+    # the surface the planner's collision world uses: loaded, scaled, and repaired or simplified as there (an
+    # open mesh closed: CoACD on the open one takes minutes and cuts other pieces than the planner checked)
+    mesh = load_mesh(shape, base_dir)
     stem = f"mesh{len(list(tmp.iterdir()))}"
     whole = tmp / f"{stem}.obj"
     mesh.export(str(whole), file_type="obj")
@@ -579,6 +577,7 @@ class SimWorld:
         self._target = np.zeros(0)
         self._attached: tuple[str, int, list[int]] | None = None  # (body, constraint, hand links)
         self._reenable: list[tuple[int, list[int]]] = []  # bodies whose hand collisions wait to be re-enabled
+        self._reaching: tuple[int, list[int]] | None = None  # the body the open hand is moving in to take
         self._hooks: list[Callable[["SimWorld"], None]] = []
         self.last_failure: str | None = None
         self.floor: int | None = None
@@ -896,12 +895,17 @@ class SimWorld:
 
     # ---------------------------------------------------------------------------------------------- motion --
     def move_arm(self, waypoints: Sequence[Sequence[float]], steps_per_segment: int = 60, *,
-                 allowed: Iterable[str] = (), hold: float = 0.5, tolerance: float = 0.01) -> bool:
+                 allowed: Iterable[str] = (), hold: float = 0.5, tolerance: float = 0.01,
+                 smooth: bool = True) -> bool:
         """Drive the arm through joint-space waypoints (one value per arm joint each), with physics.
 
-        Each segment (from the measured configuration to the first waypoint, then between waypoints) is
-        interpolated linearly in joint space over `steps_per_segment` physics steps, more if a joint would
-        exceed its velocity limit.  After the last waypoint the arm gets up to `hold` seconds to settle at it.
+        Each segment (from the measured configuration to the first waypoint, then between waypoints) takes at
+        least `steps_per_segment` physics steps, more if a joint would exceed its velocity limit or, `smooth`,
+        the acceleration limit `ACCELERATION`.  `smooth` (joint-space moves between distant waypoints): each
+        segment goes from rest to rest along a minimum-jerk profile, so that a heavy tool in the hand is not
+        jerked at full speed into a stop (the position motors would then overshoot and swing).  Not `smooth`
+        (a dense path, as a Cartesian line): linear interpolation at constant velocity.  After the last waypoint
+        the arm gets up to `hold` seconds to settle at it.
         Returns False and stops (holding the arm where it is) when a robot link penetrates an obstacle not named
         in `allowed`, or when the arm ends more than `tolerance` rad (or m) from the last waypoint (something
         blocked it); `last_failure` says which.  Touching bodies is what the arm is for and never fails.
@@ -909,16 +913,24 @@ class SimWorld:
         self.last_failure = None
         allowed = tuple(allowed)
         current = self.arm_angles()
+        dt = self.time_step
         for w in waypoints:
             goal = np.asarray(w, dtype=float)
             if goal.shape != current.shape:
                 raise ValueError(f"a waypoint has {goal.shape} values, expected {current.shape}")
             delta = goal - current
-            need = float(np.max(np.abs(delta) / self._velocity)) / self.time_step if len(delta) else 0.0
+            need = float(np.max(np.abs(delta) / self._velocity)) / dt if len(delta) else 0.0
+            if smooth and len(delta):  # minimum jerk: peak velocity 1.875 D/T, peak acceleration 5.774 D/T²
+                need = max(1.875 * need, math.sqrt(5.774 * float(np.max(np.abs(delta))) / ACCELERATION) / dt)
             n = max(int(steps_per_segment), int(math.ceil(need - 1e-9)), 1)
-            vel = delta / (n * self.time_step)
+            T = n * dt
             for k in range(1, n + 1):
-                self._command(current + delta * (k / n), vel)
+                if smooth:
+                    t = k / n
+                    s_, ds = t ** 3 * (10 - 15 * t + 6 * t * t), 30 * t * t * (1 - t) ** 2 / T
+                    self._command(current + delta * s_, delta * ds)
+                else:
+                    self._command(current + delta * (k / n), delta / T)
                 if not self._step_clear(allowed):
                     return False
             current = goal
@@ -950,19 +962,41 @@ class SimWorld:
 
     def move_linear(self, robot_model, start_q, end_pose: np.ndarray, n: int = 30, *, speed: float = 0.1,
                     allowed: Iterable[str] = (), max_joint_step: float = 0.35, frame: str | None = None,
-                    check_model_collisions: bool = True) -> bool:
+                    check_model_collisions: bool = True, collides: Callable | None = None) -> bool:
         """A Cartesian straight line of the end effector (or `frame`) from its pose at `start_q` to `end_pose`.
 
         `start_q` is a configuration of `robot_model` (its Pinocchio q, nq values), or one value per arm joint
         (nv values), or None for the arm's present configuration.  The line is cut into `n` waypoints (position
         linear, orientation along the geodesic); each is solved with robot_model.ik seeded by the previous
         solution (one start, so the path is continuous; continuous joints unwrapped), and checked against the
-        model's own obstacles with robot_model.in_collision (`check_model_collisions`), all before anything moves.
-        Then, if the arm is not at `start_q`, it is first brought there in joint space, and the waypoints are
-        executed with `move_arm` at `speed` m/s.  False when a waypoint has no IK solution or collides in the
-        model, or a joint would jump more than `max_joint_step` between waypoints (nothing has moved then), or
-        `move_arm` fails; `last_failure` says which.
-        """
+        model's own obstacles with robot_model.in_collision (`check_model_collisions`; `collides(q)` instead when
+        given), all before anything moves (`linear_path`).  Then, if the arm is not at `start_q`, it is first
+        brought there in joint space, and the waypoints are executed with `move_arm` at `speed` m/s.  False when
+        a waypoint has no IK solution or collides in the model, or a joint would jump more than `max_joint_step`
+        between waypoints (nothing has moved then), or `move_arm` fails; `last_failure` says which."""
+        path = self.linear_path(robot_model, start_q, end_pose, n, max_joint_step=max_joint_step, frame=frame,
+                                check_model_collisions=check_model_collisions, collides=collides)
+        if path is None:
+            return False
+        T0 = robot_model.fk(robot_model.from_angles(np.asarray(path[0])[self._to_model(robot_model)]), frame)
+        length = float(np.linalg.norm(np.asarray(end_pose, dtype=float)[:3, 3] - T0[:3, 3]))
+        steps = max(1, int(math.ceil(length / n / speed / self.time_step)))
+        waypoints = path[1:]
+        here = self.arm_angles()
+        start = path[0]
+        if float(np.max(np.abs(here - start))) > 1e-3:
+            waypoints = [start] + waypoints
+        return self.move_arm(waypoints, steps, allowed=allowed, smooth=False)
+
+    def _to_model(self, robot_model) -> list[int]:
+        return [self.arm_joints.index(j) for j in robot_model.arm_joints]
+
+    def linear_path(self, robot_model, start_q, end_pose: np.ndarray, n: int = 30, *, max_joint_step: float = 0.35,
+                    frame: str | None = None, check_model_collisions: bool = True,
+                    collides: Callable | None = None) -> list[np.ndarray] | None:
+        """The joint-space waypoints (simulator order, n + 1 of them, the first at `start_q`) of `move_linear`'s
+        line, computed and checked in the model without moving anything; None (`last_failure` says why) when the
+        line has no continuous, collision-free solution."""
         self.last_failure = None
         model_joints = tuple(robot_model.arm_joints)
         if set(model_joints) != set(self.arm_joints):
@@ -995,31 +1029,25 @@ class SimWorld:
             T[:3, :3] = T0[:3, :3] @ _exp3(w * t)
             T[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * t
             res = robot_model.ik(T, q_prev, starts=1, frame=frame)
+            if not res.success:  # slow convergence near a singularity or a limit: longer from the same seed
+                res = robot_model.ik(T, q_prev, starts=1, frame=frame, max_iter=500)
             if not res.success:
                 self.last_failure = f"no IK solution at waypoint {i}/{n} ({res.reason}, error {res.error:.4f} m)"
-                return False
-            if check_model_collisions and robot_model.in_collision(res.q):
+                return None
+            if check_model_collisions and (robot_model.in_collision if collides is None else collides)(res.q):
                 pairs = robot_model.colliding_pairs(res.q)
                 self.last_failure = f"waypoint {i}/{n} collides in the robot model: {pairs[:3]}"
-                return False
+                return None
             a = robot_model.to_angles(res.q)
             prev = path[-1]
             a[cont] = prev[cont] + (a[cont] - prev[cont] + math.pi) % (2 * math.pi) - math.pi
             jump = float(np.max(np.abs(a - prev)))
             if jump > max_joint_step:
                 self.last_failure = f"a joint jumps {jump:.2f} rad at waypoint {i}/{n}"
-                return False
+                return None
             path.append(a)
             q_prev = res.q
-        length = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
-        steps = max(1, int(math.ceil(length / n / speed / self.time_step)))
-        sim_path = [np.asarray(a)[to_sim] for a in path]
-        waypoints = sim_path[1:]
-        here = self.arm_angles()
-        start = sim_path[0]
-        if float(np.max(np.abs(here - start))) > 1e-3:
-            waypoints = [start] + waypoints
-        return self.move_arm(waypoints, steps, allowed=allowed)
+        return [np.asarray(a)[to_sim] for a in path]
 
     # ---------------------------------------------------------------------------------------------- grasp --
     def _hand_links(self) -> list[int]:
@@ -1056,6 +1084,27 @@ class SimWorld:
         for link in hand:
             pb.setCollisionFilterPair(self.robot, bid, link, -1, 0, physicsClientId=c)
         self._attached = (body, cid, hand)
+        self._reaching = None
+
+    def reach_around(self, body: str) -> None:
+        """The hand opens to take the body: its collisions with the body are off while it moves in (the model's
+        fingers are fixed closed; open, they pass around the part they will close on, and do not shove the body
+        ahead of the grasp).  `attach` keeps them off; `withdraw` (a grasp given up) turns them back on as soon
+        as the hand is clear of the body."""
+        c = self.client
+        bid = self.bodies[body]
+        hand = self._hand_links()
+        self._reenable = [(b, links) for b, links in self._reenable if b != bid]
+        for link in hand:
+            pb.setCollisionFilterPair(self.robot, bid, link, -1, 0, physicsClientId=c)
+        self._reaching = (bid, hand)
+
+    def withdraw(self) -> None:
+        """Give up the grasp `reach_around` began: the hand's collisions with the body come back once apart."""
+        if self._reaching is not None:
+            self._reenable.append(self._reaching)
+            self._reaching = None
+            self._try_reenable()
 
     def detach(self) -> str | None:
         """Release the held body (None when nothing is held).  The hand's collisions with it come back as soon
