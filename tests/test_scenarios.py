@@ -68,7 +68,7 @@ def test_the_plan_has_the_decisions_the_scenario_must_show(name):
 
 
 def test_augment_is_rejected_for_the_pick_itself_the_hand_must_be_empty():
-    """Thesis §7.3.3: the pick needs an empty hand, a dependent sibling of canReachObj, so augmenting for the
+    """Thesis §7.3.2: the pick needs an empty hand, a dependent sibling of canReachObj, so augmenting for the
     pick is rejected; the hammer is taken up for the pull that brings the can within reach, then dropped."""
     _, _, result = planned("pick-hammer")
     reach = [step for step in result.trace if step.kind == "expand" and step.condition == "(canReachObj can fetch)"]
@@ -77,7 +77,7 @@ def test_augment_is_rejected_for_the_pick_itself_the_hand_must_be_empty():
 
 
 def test_the_hammer_pulls_with_its_claw_and_pushes_with_the_back_of_its_head():
-    """Thesis §7.3.3: no straight line to the region, so the claw pulls to an intermediate pose and the head's
+    """Thesis §7.3.2: no straight line to the region, so the claw pulls to an intermediate pose and the head's
     flat back pushes from there, without a regrasp."""
     _, backend, _ = planned("pull-then-push")
     held = backend.tool_in_hand("hammer", None)
@@ -167,6 +167,40 @@ def test_the_pulls_succeed_in_simulation(name):
     assert abs(can[2, 3] - task.problem.scene.bodies["can"].pose.position[2]) < 0.01  # upright, on the table
 
 
+# scenario -> the actions its planned tree executes in simulation, in order (all on the first tree)
+SIMULATED = {
+    "pull-then-push": ["augment", "pull", "push"],  # the claw pulls the can out, the head's back pushes it aside
+    "pick-hammer": ["augment", "pull", "drop", "pick-up"],  # pulled within reach, the hammer put back, the can taken
+    "push-book": ["augment", "push"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(SIMULATED))
+def test_the_later_scenarios_succeed_in_simulation(name):
+    """The planned tree run against PyBullet without re-planning: the tool kept in the model as it is held when
+    the can moves (the hammer's claw and the back of its head are one grasp), the pull stroke long enough to
+    bring the can within the sampled pose's 0.01 m, and the goal read off the simulated world."""
+    from affpddl.sim.execute import Executor
+    from affpddl.sim.world import SimWorld
+
+    task, backend, result = planned(name)  # the planning backend: it holds the poses the plan sampled
+    problem = ROOT / "problems" / f"{name}.pddl"
+    with SimWorld.from_scene(task.problem.scene, problem.parent) as sim:
+        outcome = Executor(task.domain, task.problem, backend, sim).execute(replans=0, first=result)
+        can, held = sim.body_pose("can"), sim.held()
+    assert outcome.success, outcome.reason
+    assert [r.executed for r in outcome.runs] == [SIMULATED[name]]
+    assert outcome.goals and all(ok for _, ok in outcome.goals)
+    rest = task.problem.scene.bodies["can"].pose.position[2]
+    if name == "pick-hammer":  # (isHolding can fetch): in the hand, lifted off the table
+        assert held == "can" and can[2, 3] > rest + 0.05
+    else:  # (objectAtPose can REGION): inside it, upright on the table
+        (region,) = task.problem.scene.regions.values()
+        assert held == result.plan[0][1][1]  # the tool Augment took is still in the hand
+        assert all(abs(can[k, 3] - region.pose.position[k]) <= region.shape.size[k] / 2 for k in (0, 1))
+        assert abs(can[2, 3] - rest) < 0.01
+
+
 def test_render_draws_the_prototype_and_the_chosen_tool(tmp_path):
     from PIL import Image
 
@@ -182,8 +216,10 @@ def test_render_draws_the_prototype_and_the_chosen_tool(tmp_path):
     assert svg.read_text().startswith("<svg") or "<svg" in svg.read_text()[:200]
 
 
-def _execute_with_the_can_moved_to(x: float, y: float, monkeypatch=None, name: str = "push-screwdriver"):
-    """Run a scenario in simulation, moving the can to (x, y) right after Augment."""
+def _execute_with_the_can_moved_to(x: float, y: float, monkeypatch=None, name: str = "push-screwdriver",
+                                   disturbance=None):
+    """Run a scenario in simulation, moving the can to (x, y) right after Augment (or, given, calling
+    `disturbance(sim, backend)` then instead)."""
     from affpddl.sim.execute import Executor
     from affpddl.sim.world import SimWorld
 
@@ -201,7 +237,9 @@ def _execute_with_the_can_moved_to(x: float, y: float, monkeypatch=None, name: s
         monkeypatch.setattr(Expander, "__init__", init)
 
     def disturb(sim, executed):
-        if executed == 1:
+        if executed == 1 and disturbance is not None:
+            disturbance(sim, backend)
+        elif executed == 1:
             T = sim.body_pose("can").copy()
             T[0, 3], T[1, 3] = x, y
             sim.set_body_pose("can", T)
@@ -224,23 +262,56 @@ def test_the_tree_reacts_to_the_can_moved_mid_run():
     assert beyond.pose.position[0] - half <= can[0, 3] <= beyond.pose.position[0] + half
 
 
-def test_a_failing_tree_is_re_expanded_from_the_observed_state(monkeypatch):
-    """pull-skillet, the can pushed 8 cm deeper into the channel once the skillet is in the hand: the pan no
-    longer reaches behind it, the tree fails (its only way to a hook, Augment, needs an empty hand), and the task
-    is planned again from the observed state — the skillet in the hand, the can where the simulator has it.  The
-    new plan puts the skillet down and takes the umbrella, whose crook reaches that far; its tree, run from
-    there, pulls the can into the region."""
+def test_the_held_tool_keeps_its_grasp_in_the_model_when_the_can_moves():
+    """pull-skillet, the can pushed 8 cm deeper into the channel once the skillet is in the hand: the model of the
+    skillet stays the grasp taken (were it judged again against the prototype of the moved can, the model would
+    hold it otherwise than the hand does, and its hook would be gone), and the pan, which reaches that far,
+    pulls the can into the region on the first tree."""
     scene = planned("pull-skillet")[0].problem.scene
     x0, y0 = scene.bodies["can"].pose.position[:2]
-    outcome, starts, can = _execute_with_the_can_moved_to(x0 + 0.08, y0, monkeypatch, name="pull-skillet")
+    outcome, _, can = _execute_with_the_can_moved_to(x0 + 0.08, y0, name="pull-skillet")
+    assert outcome.success, outcome.reason
+    assert [r.executed for r in outcome.runs] == [["augment", "pull"]]
+    near = scene.regions["near"]  # the can inside it, read off the simulated world
+    assert all(abs(can[k, 3] - near.pose.position[k]) <= near.shape.size[k] / 2 for k in (0, 1))
+
+
+def test_a_failing_tree_is_re_expanded_from_the_observed_state(monkeypatch):
+    """pull-skillet, the can pushed 16 cm deeper into the channel once the skillet is in the hand: the pan no
+    longer reaches behind it and the tree fails (its only way to a hook, Augment, needs an empty hand); the task
+    is planned again from the observed state — the skillet in the hand, the can where the simulator has it —
+    and (no tool of the scene reaching that far) that planning says so."""
+    scene = planned("pull-skillet")[0].problem.scene
+    x0, y0 = scene.bodies["can"].pose.position[:2]
+    outcome, starts, can = _execute_with_the_can_moved_to(x0 + 0.16, y0, monkeypatch, name="pull-skillet")
     assert outcome.runs[0].status == "FAILURE" and outcome.runs[0].executed == ["augment"]
     assert starts, "no re-expansion from an observed state"
     observed = starts[0]
     assert observed.value("fetch", "eeconfig") == "skillet" and observed.value("skillet", "boundedness") == "true"
     assert observed.value("can", "pose") is None  # the can's pose is the simulator's, not a symbolic one
-    assert len(outcome.runs) == 2 and outcome.runs[1].status == "SUCCESS", outcome.reason
-    assert [name for name, _ in outcome.runs[1].plan] == ["drop", "augment", "pull"]
-    assert outcome.runs[1].plan[1][1] == ("fetch", "umbrella")
-    assert outcome.success, outcome.goals
-    near = scene.regions["near"]  # the can inside it, read off the simulated world
-    assert all(abs(can[k, 3] - near.pose.position[k]) <= near.shape.size[k] / 2 for k in (0, 1))
+    assert not outcome.success and outcome.reason.startswith("re-planning found no plan")
+    assert abs(can[0, 3] - (x0 + 0.16)) < 0.01  # nothing touched it
+
+
+def test_a_tool_knocked_out_of_the_hand_is_replaced_by_another_in_a_new_tree(monkeypatch):
+    """push-screwdriver, the screwdriver knocked out of the hand right after Augment and landing at the far
+    corner of the table, out of reach: the hand is seen empty, the tree's only way to the tool (Augment with
+    the screwdriver) fails, and the task is planned again from the observed state — which finds the book
+    and runs a new tree that pushes the can beyond the channel."""
+
+    def knock_away(sim, backend):
+        tool = sim.detach()
+        T = backend.base_poses[tool].copy()
+        T[0, 3], T[1, 3], T[2, 3] = 1.50, 0.50, T[2, 3] - backend.base_poses[tool][2, 3] + 0.766 + 0.005
+        sim.set_body_pose(tool, T)
+        sim.settle(0.5)
+
+    outcome, starts, can = _execute_with_the_can_moved_to(0, 0, monkeypatch, disturbance=knock_away)
+    assert outcome.runs[0].status == "FAILURE" and outcome.runs[0].executed == ["augment"]
+    observed = starts[0]
+    assert observed.value("screwdriver", "boundedness") == "false" and observed.value("fetch", "boundedness") == "false"
+    assert [r.executed for r in outcome.runs[1:]] == [["augment", "push"]], outcome.reason
+    assert outcome.runs[1].plan == [("augment", ("fetch", "book")), ("push", ("can", "beyond", "fetch"))]
+    assert outcome.success, outcome.reason
+    beyond = planned("push-screwdriver")[0].problem.scene.regions["beyond"]
+    assert all(abs(can[k, 3] - beyond.pose.position[k]) <= beyond.shape.size[k] / 2 for k in (0, 1))
