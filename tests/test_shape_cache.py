@@ -7,6 +7,7 @@ and every answer built on it are the same as when it is computed; without the op
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
 
 from affpddl.semattach.shapes import parts
@@ -29,39 +30,37 @@ def _same(a: parts.PartAnalysis, b: parts.PartAnalysis) -> None:
         assert p.superquadric == q.superquadric
 
 
-def test_a_stored_analysis_reads_back_exactly(tmp_path):
-    mesh = _hook()
+@pytest.fixture
+def disk(tmp_path):
+    """The disk cache on in tmp_path, the memory cache empty; both reset afterwards."""
     parts.set_disk_cache(tmp_path)
-    try:
-        parts.clear_cache()
-        computed = parts.analyse_parts(mesh)
-        files = list(tmp_path.glob("parts-*.npz"))
-        assert len(files) == 1 and computed.key in files[0].name
-        parts.clear_cache()  # a new process: only the file is left
-        read = parts.analyse_parts(mesh.copy())
-        assert parts.cache_info()["misses"] == 0
-    finally:
-        parts.set_disk_cache(None)
-        parts.clear_cache()
+    parts.clear_cache()
+    yield tmp_path
+    parts.set_disk_cache(None)
+    parts.clear_cache()
+
+
+def test_a_stored_analysis_reads_back_exactly(disk):
+    mesh = _hook()
+    computed = parts.analyse_parts(mesh)
+    files = list(disk.glob("parts-*.npz"))
+    assert len(files) == 1 and computed.key in files[0].name
+    parts.clear_cache()  # a new process: only the file is left
+    read = parts.analyse_parts(mesh.copy())
+    assert parts.cache_info()["misses"] == 0
     _same(computed, read)
     assert _describe(mesh, computed, Thresholds()) == _describe(mesh, read, Thresholds())
 
 
-def test_an_unreadable_file_is_computed_again(tmp_path):
+def test_an_unreadable_file_is_computed_again(disk):
     mesh = _hook()
-    parts.set_disk_cache(tmp_path)
-    try:
-        parts.clear_cache()
-        first = parts.analyse_parts(mesh)
-        (path,) = tmp_path.glob("parts-*.npz")
-        path.write_bytes(b"not an npz file")
-        parts.clear_cache()
-        again = parts.analyse_parts(mesh)
-        assert parts.cache_info()["misses"] == 1
-        np.load(path)  # rewritten whole
-    finally:
-        parts.set_disk_cache(None)
-        parts.clear_cache()
+    first = parts.analyse_parts(mesh)
+    (path,) = disk.glob("parts-*.npz")
+    path.write_bytes(b"not an npz file")
+    parts.clear_cache()
+    again = parts.analyse_parts(mesh)
+    assert parts.cache_info()["misses"] == 1
+    np.load(path)  # rewritten whole
     _same(first, again)
 
 
