@@ -276,14 +276,15 @@ def _search(run, file: str, allow_none: bool = False):
 
 
 def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool, timeout, max_expansions,
-              explain: bool = False):
+              explain: bool = False, ignore_collisions: bool = False):
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result and the
     backend that answered its attachments (its notes explain the geometric decisions). With `explain`, a
     search that finds no plan returns its result (the trace says why) instead of ending the command."""
     from affpddl.planner.expansion import Expander
     from affpddl.semattach.interface import backend_for
 
-    backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code)
+    backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
+                          ignore_collisions=ignore_collisions)
     world = getattr(getattr(backend, "builtin", None), "world", None)
     _print_diagnostics(Diagnostic(Severity.WARNING, span, message) for message, span in getattr(world, "repairs", ()))
     expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
@@ -358,12 +359,14 @@ def _explain_regression(task: Task, timeout, max_expansions) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout, max_expansions):
+def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout, max_expansions,
+               ignore_collisions: bool = False):
     """Plan a domain that binds the built-in geometric evaluators: the result and the geometric backend."""
     if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
         raise DiagnosticError([Diagnostic.at_file(
             domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
-    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
+    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions,
+                                ignore_collisions=ignore_collisions)
     return result, backend.builtin
 
 
@@ -377,14 +380,20 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, each time (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Planning expansion limit (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@click.option("--ignore-collisions", is_flag=True,
+              help="Diagnostic: plan and move as if a held tool had no collision geometry (the arm still avoids "
+                   "obstacles); physics alone decides whether the tool passes.")
 @_command
-def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansions, allow_code) -> None:
+def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansions, allow_code,
+             ignore_collisions) -> None:
     """Plan, then run the tree in BehaviorTree.CPP with its leaves acting in a PyBullet world of the scene.
 
     Physics is on: the arm follows collision-free IK waypoints, a grasped tool is attached to the gripper,
     bodies move only when something touches them.  When the tree fails, the task is planned again from the
     observed state and the new tree run.  Prints each goal condition and whether it holds at the end.
     Exit 0 when every goal holds, 1 when not (or when no plan exists), 3 on a limit.
+    --ignore-collisions is a diagnostic: plan and move as if a held tool had no collision geometry (the arm
+    still avoids obstacles), so that physics alone decides whether a tool the planner rejects would pass.
     """
     from affpddl.bt.xml import to_xml
     from affpddl.sim.execute import Executor
@@ -392,7 +401,8 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     from affpddl.sim.world import SimWorld
 
     task = _load(domain, problem)
-    result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions)
+    result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions,
+                                 ignore_collisions=ignore_collisions)
     if tree_file:
         _write(to_xml(result.tree), tree_file)
         click.echo(f"wrote {tree_file}", err=True)

@@ -31,6 +31,12 @@ implements its leaves against the simulated world:
   0.01 m); when it leaves the body short or aside, the next stroke runs along
   the remaining way, from the arm's present IK branch where it has one.
 
+The executor's model checks are the backend's: given a backend that ignores a
+held tool's collisions (`backend_for(..., ignore_collisions=True)`, `affpddl
+simulate --ignore-collisions`, a diagnostic), it moves the tool without
+checking it against anything, and physics alone decides whether it passes
+(tests/test_counterfactual.py: a handle too thick for the slot jams in it).
+
 When the tree fails (a condition found false, an action that could not be
 carried out), the task is planned again from the observed state and the new
 tree run (BehaviorTree.CPP cannot edit a built tree), up to `replans` times.
