@@ -1283,9 +1283,18 @@ def _side_uses(geo: "_Geometry | None", descriptor: ToolDescriptor, sign: int, r
         grip = float(np.min(grips[b][fit[b]]))
         acr = float(max(across[a:b + 1]))
         p_l, p_s = c + t_a * ax, c + t_b * ax
+        # the width checked above: both box dimensions, or the thinnest extent (a flat tool passes edge-on)
+        fit_r = f"{acr:.3f} m across"
+        if check_w and box:
+            tn, tx = (max(dims_at(ts[j])[i] for j in range(a, b + 1)) for i in (0, 1))
+            fit_r = f"{tn:.3f} × {tx:.3f} m across ≤ {min(proto.width, proto.height):.3f} × " \
+                    f"{max(proto.width, proto.height):.3f} m"
+        elif check_w:
+            thin = max(dims_at(ts[j])[0] for j in range(a, b + 1))
+            fit_r = f"{thin:.3f} m at its thinnest ({acr:.3f} m across) ≤ {proto.width:.3f} m"
         line_r = (f"usable: {label} forward, side grasp {t_a - t_rear:.3f}–{t_b - t_rear:.3f} m from the "
-                  f"{rear_name} end, lever {lever_l:.3f}–{lever_s:.3f} m ≥ {need:.3f} m, {acr:.3f} m across"
-                  + (f" ≤ {proto.width:.3f} m" if check_w else "") + f", grip {grip * 1000:.0f} mm")
+                  f"{rear_name} end, lever {lever_l:.3f}–{lever_s:.3f} m ≥ {need:.3f} m, {fit_r}, "
+                  f"grip {grip * 1000:.0f} mm")
         uses.append(Use(kind, int(sign), region, tuple(float(x) for x in pt), tuple(float(x) for x in push),
                         tuple(float(x) for x in ax), (tuple(float(x) for x in p_l), tuple(float(x) for x in p_s)),
                         (float(lever_l), float(lever_s)), acr, grip, (line_r,), "side", float(need)))
