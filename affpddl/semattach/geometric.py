@@ -28,6 +28,7 @@ is free.  Every answer is memoised by the geometric situation it depends on.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -442,14 +443,18 @@ class GeometricBackend:
                                     (0.0, 0.0, -1.0), roll) for roll in (0.0, math.pi / 2)]
             return out
         heights = tuple(dict.fromkeys(round(lo + f * (hi - lo), 4) for f in HEIGHTS))
-        rolls = ROLLS[:2] if mode == PUSH else ROLLS
         out = []
-        # the gripper is symmetric under a half turn about its push axis (the wrist's roll joint turns it), a
-        # tool held across it is not (the wrist stands on one side of it): its push tries the other half turns
-        more = [r for r in ROLLS if r not in rolls] if mode == PUSH and self._held_across(state) else []
-        for rolls in ((rolls, more) if more else (rolls,)):
+        for rolls in self._roll_sets(mode, state):
             out += self._stroke_frames(body, state, mode, T, heights, rolls, directions)
         return out
+
+    def _roll_sets(self, mode: str, state: State) -> list[tuple[float, ...]]:
+        """The rotations about a stroke's axis to try, in turn: a pull all of ROLLS; a push half of them (the
+        gripper is symmetric under a half turn about its push axis: the wrist's roll joint turns it), then,
+        for a tool held across the gripper, which is not (the wrist stands on one side of it), the others."""
+        if mode != PUSH:
+            return [ROLLS]
+        return [ROLLS[:2], ROLLS[2:]] if self._held_across(state) else [ROLLS[:2]]
 
     def _stroke_frames(self, body: str, state: State, mode: str, T: np.ndarray, heights, rolls,
                        directions) -> list[np.ndarray]:
@@ -600,13 +605,8 @@ class GeometricBackend:
             frames = self.engage_frames(body, arrived, mode, [direction])
         else:
             self.place(state)
-            frames = []
-            for pitch in PITCHES:
-                x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
-                frames.extend(frame_along(point, x, roll) for roll in (ROLLS if mode == PULL else ROLLS[:2]))
-            if mode == PUSH and self._held_across(state):  # not symmetric under a half turn (engage_frames)
-                frames += [frame_along(point, direction * math.cos(p) + np.array([0.0, 0.0, -math.sin(p)]), roll)
-                           for p in PITCHES for roll in ROLLS[2:]]
+            frames = [frame_along(point, direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)]), roll)
+                      for rolls in self._roll_sets(mode, state) for pitch in PITCHES for roll in rolls]
         self._memo[key] = self._first_solution(frames, contacts)
         return self._memo[key]
 
@@ -770,8 +770,6 @@ class GeometricBackend:
         admits it (the same hold and axis, the grasp point inside its grasp segment, a lever long enough):
         the tool is not regrasped between strokes, a different part of it makes the contact (the thesis's
         claw pulls, the back of the same hammer's head pushes)."""
-        import dataclasses
-
         from affpddl.semattach import augment
 
         if len(held.grasps) < 2:

@@ -226,9 +226,7 @@ class Executor:
         self.sim.reach_around(tool)  # the open fingers pass around the part they close on
         path = self.sim.linear_path(self.robot, None, g.pick, n=25, check_model_collisions=False)
         if path is not None:
-            length = float(np.linalg.norm(g.pick[:3, 3] - self.sim.gripper_pose()[:3, 3]))
-            steps = max(1, math.ceil(length / 25 / APPROACH_SPEED / self.sim.time_step))
-            moved = self.sim.move_arm(path[1:], steps, smooth=False)
+            moved = self._glide(path, float(np.linalg.norm(g.pick[:3, 3] - self.sim.gripper_pose()[:3, 3])))
         else:  # no continuous IK along the line (a limit on the way): the grasp's own configuration, directly
             moved = g.q is not None and self.sim.move_arm([self.angles(g.q)])
         if not moved:
@@ -239,6 +237,12 @@ class Executor:
         self.grasps[tool] = g
         self._pin(tool, held, g)
         return self._lift(g.pick)
+
+    def _glide(self, path, length: float) -> bool:
+        """Move along a Cartesian line's checked waypoints (`SimWorld.linear_path`) at APPROACH_SPEED, the
+        line `length` m long: from rest to rest at constant speed, for approaches, lifts and retreats."""
+        steps = max(1, math.ceil(length / (len(path) - 1) / APPROACH_SPEED / self.sim.time_step))
+        return self.sim.move_arm(path[1:], steps, smooth=False)
 
     def _pin(self, tool: str, held: HeldTool, g) -> None:
         """From now on the backend's model of the tool in the hand is the grasp taken: its modes held the same
@@ -258,8 +262,7 @@ class Executor:
             lift[2, 3] += h
             path = self.sim.linear_path(self.robot, None, lift, n=25, check_model_collisions=False)
             if path is not None:
-                steps = max(1, math.ceil(h / 25 / APPROACH_SPEED / self.sim.time_step))
-                return self.sim.move_arm(path[1:], steps, smooth=False)
+                return self._glide(path, h)
         return False
 
     def pick(self, body: str, state: State) -> bool:
@@ -318,9 +321,7 @@ class Executor:
                     return False
                 if take is not None:
                     self.sim.reach_around(take)
-                length = float(np.linalg.norm(G[:3, 3] - pose[:3, 3]))
-                steps = max(1, math.ceil(length / 25 / APPROACH_SPEED / self.sim.time_step))
-                return self.sim.move_arm(line[1:], steps, smooth=False)  # the line checked from there
+                return self._glide(line, float(np.linalg.norm(G[:3, 3] - pose[:3, 3])))  # the line checked there
         self.sim.last_failure = "no collision-free path to an approach pose"
         return False
 
@@ -375,8 +376,7 @@ class Executor:
         path = self.sim.linear_path(self.robot, None, down, n=25, check_model_collisions=False)
         if path is None:
             return False
-        steps = max(1, math.ceil((LIFT - PUT_DOWN) / 25 / APPROACH_SPEED / self.sim.time_step))
-        return self.sim.move_arm(path[1:], steps, smooth=False)
+        return self._glide(path, LIFT - PUT_DOWN)
 
     def stroke(self, body: str, target: str, state: State, mode: str) -> bool:
         """Engage the body with the end effector's contact and move the contact along the motion until the
@@ -460,8 +460,7 @@ class Executor:
                 back[:3, 3] += RETREAT * scale * v / np.linalg.norm(v)
                 path = self.sim.linear_path(self.robot, None, back, n=25, check_model_collisions=False)
                 if path is not None:
-                    steps = max(1, math.ceil(RETREAT * scale / 25 / APPROACH_SPEED / self.sim.time_step))
-                    return self.sim.move_arm(path[1:], steps, smooth=False)
+                    return self._glide(path, RETREAT * scale)
         return False
 
     def _strokes(self, body: str, target: str, state: State, mode: str, start, goal):
