@@ -10,8 +10,9 @@ output) and standard error.  A scenario that plans must write a BT.CPP tree with
 one that does not must exit 1 with the same "no plan exists" reason each time (a crash, even a repeatable
 one, fails the test).
 
-The 4 processes run side by side.  A run costs seconds of real geometry (a cold one ~4-7 s of CPU, a warm one
-~1-4 s), so a scenario costs about 40-100 s of CPU and half that in wall time on two idle cores.
+The 4 processes run one after another (side by side, on two cores, they starved the suite's timing
+tests).  A run costs seconds of real geometry (a cold one ~4-7 s of CPU, a warm one ~1-4 s), so a scenario
+costs about 40-100 s.
 """
 
 from __future__ import annotations
@@ -70,17 +71,14 @@ def test_twenty_runs_give_byte_identical_answers(name, tmp_path):
     script.write_text(PLANNER, encoding="utf-8")
     problem = ROOT / "problems" / f"{name}.pddl"
     start = time.monotonic()
-    procs = []
-    for seed in HASH_SEEDS:
+    runs, cpu = [], 0.0
+    for seed in HASH_SEEDS:  # one after another: side by side they would crowd the suite's timing tests
         out = tmp_path / f"answers-{seed}.json"
         env = dict(os.environ, PYTHONHASHSEED=seed)
-        procs.append((seed, out, subprocess.Popen(
-            [sys.executable, str(script), str(DOMAIN), str(problem), str(RUNS_EACH), str(out)], cwd=ROOT, env=env,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
-    runs, cpu = [], 0.0
-    for seed, out, proc in procs:
-        _, err = proc.communicate(timeout=900)
-        assert proc.returncode == 0 and out.is_file(), f"PYTHONHASHSEED={seed}: the planner died:\n{err[-3000:]}"
+        proc = subprocess.run([sys.executable, str(script), str(DOMAIN), str(problem), str(RUNS_EACH), str(out)],
+                              cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+        assert proc.returncode == 0 and out.is_file(), \
+            f"PYTHONHASHSEED={seed}: the planner died:\n{proc.stderr[-3000:]}"
         report = json.loads(out.read_text(encoding="utf-8"))
         cpu += report["cpu"]
         runs += [(seed, k + 1, answer) for k, answer in enumerate(report["answers"])]
