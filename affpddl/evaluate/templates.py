@@ -1,0 +1,151 @@
+"""Task templates of an evaluation grid: the project's four scene layouts, generalised by parameters.
+
+Each template is one of the bundled problems with its dimensions made parameters (metres; the defaults are
+the bundled scene's).  Every scene has the Fetch at the origin facing +x with its torso at 0.2 m, the table
+1.2 × 1.2 × 0.75 m centred at x = 1.0, the can (Ø0.066 × 0.122 m, 0.3 kg) standing on it, and one tool
+placed by the grid's placement policy at y = `tool_y` (`place`).
+
+| kind | from | parameters | goal |
+| --- | --- | --- | --- |
+| push-slot | push-screwdriver | slot_width 0.05, slot_height 0.25, barrier_x 0.92, channel_width 0.10, channel_length 0.165, can_offset 0.13 (behind the barrier), can_y 0, tool_y -0.40 | the can in a region just beyond the channel |
+| pull-channel | pull-skillet | channel_width 0.32, wall_length 0.40, wall_x 1.05, wall_height 0.06, can_x 0.92, can_y 0, region_x 0.72, tool_y -0.40 | the can in a region nearer the robot |
+| pick-via-pull | pick-hammer | channel_width 0.09, wall_length 0.35, wall_x 0.975, wall_height 0.06, can_x 0.90, can_y 0, tool_y 0.40 | the can held |
+| pull-then-push | pull-then-push | channel_width 0.09, wall_length 0.35, wall_x 0.975, wall_height 0.06, can_x 0.90, can_y 0, region_x 0.95, region_y 0.30, tool_y -0.40 | the can in a region behind the channel's wall (a dead end) |
+
+Placement policies: `table` (lying on the table, its near end 0.04 m from the table's edge), `stand` (on a
+box 0.16 × 0.20 × 0.08 m whose near edge is 0.05 m behind the tool's near end: that end overhangs toward
+the robot), `turned` (as `table`, turned 180° about the vertical).
+
+`modes` says which strokes the task is expected to need (push, pull): used only to report which of the
+planner's judgements of the tool answers the cell, never given to the planner.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from affpddl.evaluate.tools import Tool, footprint
+
+TABLE_TOP = 0.75
+CAN_RADIUS, CAN_HEIGHT = 0.033, 0.122
+CAN_Z = 0.811
+NEAR_X = 0.44  # m: where a placed tool's near end lies
+STAND = (0.16, 0.20, 0.08)
+PLACEMENTS = ("table", "stand", "turned")
+
+TEMPLATES: dict[str, dict[str, float]] = {
+    "push-slot": {"slot_width": 0.05, "slot_height": 0.25, "barrier_x": 0.92, "channel_width": 0.10,
+                  "channel_length": 0.165, "can_offset": 0.13, "can_y": 0.0, "tool_y": -0.40},
+    "pull-channel": {"channel_width": 0.32, "wall_length": 0.40, "wall_x": 1.05, "wall_height": 0.06,
+                     "can_x": 0.92, "can_y": 0.0, "region_x": 0.72, "tool_y": -0.40},
+    "pick-via-pull": {"channel_width": 0.09, "wall_length": 0.35, "wall_x": 0.975, "wall_height": 0.06,
+                      "can_x": 0.90, "can_y": 0.0, "tool_y": 0.40},
+    "pull-then-push": {"channel_width": 0.09, "wall_length": 0.35, "wall_x": 0.975, "wall_height": 0.06,
+                       "can_x": 0.90, "can_y": 0.0, "region_x": 0.95, "region_y": 0.30, "tool_y": -0.40},
+}
+MODES = {"push-slot": ("push",), "pull-channel": ("pull",), "pick-via-pull": ("pull",),
+         "pull-then-push": ("pull", "push")}
+
+
+@dataclass(frozen=True)
+class Box:
+    dims: tuple[float, float, float]
+    xyz: tuple[float, float, float]
+
+    def overlaps(self, lo, hi, z0: float, z1: float, radius: float = 0.0) -> bool:
+        """Does the footprint [lo, hi] (a rectangle; with `radius`, the disc of that radius about lo == hi)
+        between heights z0..z1 enter this box?  Touching is not entering."""
+        h = np.asarray(self.dims) / 2.0
+        c = np.asarray(self.xyz)
+        if z1 <= c[2] - h[2] + 1e-6 or z0 >= c[2] + h[2] - 1e-6:
+            return False
+        b_lo, b_hi = c[:2] - h[:2], c[:2] + h[:2]
+        if radius > 0:
+            nearest = np.clip(np.asarray(lo, float), b_lo, b_hi)
+            return float(np.linalg.norm(nearest - np.asarray(lo, float))) < radius - 1e-6
+        return bool(np.all(np.asarray(lo) < b_hi - 1e-6) and np.all(np.asarray(hi) > b_lo + 1e-6))
+
+
+@dataclass
+class Layout:
+    """A template instance before names: its obstacles, the can, the regions, the goal."""
+
+    obstacles: list[Box]
+    can: tuple[float, float]
+    regions: list[Box] = field(default_factory=list)
+    goal: str = "at"  # "at" (the can in the first region) or "held"
+    tool_y: float = 0.0
+
+
+def layout(kind: str, p: dict[str, float]) -> Layout:
+    """The obstacles, can and regions of a template instance with parameters `p` (defaults filled in)."""
+    table = Box((1.2, 1.2, TABLE_TOP), (1.0, 0.0, TABLE_TOP / 2))
+    if kind == "push-slot":
+        bx, w, h = p["barrier_x"], p["slot_width"], p["slot_height"]
+        cw, L = p["channel_width"], p["channel_length"]
+        boards = [Box((0.01, 0.225, h), (bx, s * (w / 2 + 0.1125), TABLE_TOP + h / 2)) for s in (1, -1)]
+        walls = [Box((L, 0.01, 0.10), (bx + 0.005 + L / 2, s * (cw / 2 + 0.005), 0.80)) for s in (1, -1)]
+        region = Box((0.08, 0.10, 0.12), (bx + 0.005 + L + 0.05, 0.0, CAN_Z))
+        return Layout([table, *boards, *walls], (bx + p["can_offset"], p["can_y"]), [region], "at", p["tool_y"])
+    cw, L, wx, wh = p["channel_width"], p["wall_length"], p["wall_x"], p["wall_height"]
+    walls = [Box((L, 0.01, wh), (wx, s * (cw / 2 + 0.005), TABLE_TOP + wh / 2)) for s in (1, -1)]
+    can = (p["can_x"], p["can_y"])
+    if kind == "pull-channel":
+        return Layout([table, *walls], can, [Box((0.12, 0.12, 0.12), (p["region_x"], 0.0, CAN_Z))], "at", p["tool_y"])
+    if kind == "pick-via-pull":
+        return Layout([table, *walls], can, [], "held", p["tool_y"])
+    if kind == "pull-then-push":
+        end = Box((0.01, cw + 0.02, wh), (wx + L / 2 - 0.005, 0.0, TABLE_TOP + wh / 2))
+        region = Box((0.12, 0.12, 0.12), (p["region_x"], p["region_y"], CAN_Z))
+        return Layout([table, *walls, end], can, [region], "at", p["tool_y"])
+    raise ValueError(f"unknown template kind {kind!r}")
+
+
+def can_blocked(lay: Layout) -> int | None:
+    """The index of an obstacle the can starts inside, or None."""
+    for k, box in enumerate(lay.obstacles):
+        if box.overlaps(lay.can, lay.can, TABLE_TOP, TABLE_TOP + CAN_HEIGHT, radius=CAN_RADIUS):
+            return k
+    return None
+
+
+@dataclass(frozen=True)
+class Placed:
+    """A tool placed in a scene: its pose (x y z yaw) and the stand it lies on, if any."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float
+    stand: Box | None
+
+
+def place(tool: Tool, policy: str, y: float) -> Placed:
+    """Where the placement `policy` puts `tool` with its footprint centred on y (see the module's docstring)."""
+    yaw = tool.base_yaw + (math.pi if policy == "turned" else 0.0)
+    lo, hi, low = footprint(tool, yaw)
+    x = NEAR_X - float(lo[0])
+    cy = y - 0.5 * float(lo[1] + hi[1])
+    top = TABLE_TOP
+    stand = None
+    if policy == "stand":
+        sx, sy, sz = STAND
+        stand = Box(STAND, (NEAR_X + 0.05 + sx / 2, y, TABLE_TOP + sz / 2))
+        top = TABLE_TOP + sz
+    return Placed(x, cy, top - low + 0.001, yaw, stand)
+
+
+def tool_blocked(tool: Tool, where: Placed, lay: Layout) -> int | None:
+    """The index of an obstacle of the layout that the placed tool's bounding box enters, or None."""
+    lo, hi, low = footprint(tool, where.yaw)
+    lo = np.asarray(lo) + (where.x, where.y)
+    hi = np.asarray(hi) + (where.x, where.y)
+    z0 = where.z + low
+    z1 = z0 + (tool.hi[2] - tool.lo[2])
+    for k, box in enumerate(lay.obstacles[1:], start=1):  # it lies on the table
+        if box.overlaps(lo, hi, z0, z1):
+            return k
+    return None
