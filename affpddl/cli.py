@@ -477,6 +477,39 @@ def render(domain, problem, output, tree_file, eye, target, size, timeout, allow
 
 
 @main.command()
+@click.argument("grid", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), required=True,
+              help="The folder for the problems, trials.jsonl, the summaries and the pictures.")
+@click.option("--jobs", type=click.IntRange(min=1), help="Worker processes (default: the machine's cores).")
+@click.option("--ray", "ray_address", is_flag=False, flag_value="local", default=None,
+              help="Run the trials as Ray tasks: a local Ray, or the cluster at ADDRESS ('auto': the running one). "
+                   "Needs pip install 'affpddl[ray]'.")
+@click.option("--max-cells", type=click.IntRange(min=1), help="Run only the grid's first N cells.")
+@click.option("--resume", is_flag=True, help="Keep the trials already in OUT/ and run only the others.")
+@_command
+def evaluate(grid, out_dir, jobs, ray_address, max_cells, resume) -> None:
+    """Run an evaluation GRID (TOML: tool families x task templates x placements x seeds, docs/evaluate.md):
+    every cell planned, the plan simulated or the rejected tool forced, K perturbed starts; one JSON line
+    per trial in OUT/trials.jsonl, summaries and pictures beside it.  Exit 0 when the run is complete
+    (whatever the trials found), 2 on a bad grid (nothing is run), 130 when interrupted (OUT/ stays
+    consistent: --resume goes on)."""
+    import os
+
+    from affpddl.evaluate.runner import evaluate as run
+
+    if ray_address is not None:
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise click.UsageError("--ray needs Ray: pip install 'affpddl[ray]'") from None
+    summary = run(grid, out_dir, jobs=jobs or os.cpu_count() or 1, use_ray=ray_address is not None,
+                  ray=None if ray_address in (None, "local") else ray_address, max_cells=max_cells, resume=resume)
+    a = summary["all"]
+    click.echo(f"{a['cells']} cells: {a['accepted']} accepted, {a['accepted_success']} succeeded; {a['rejected']} "
+               f"rejected, {a['forced_success']} of {a['forced_tried']} forced succeeded; wrote {out_dir}/summary.md")
+
+
+@main.command()
 def evaluators() -> None:
     """List the built-in evaluators an (:attachments ...) section can bind, and the robot models.
 

@@ -111,6 +111,7 @@ class _Checker:
     def __init__(self, path: Path, source: Source, pos: Positions) -> None:
         self.path, self.source, self.pos = path, source, pos
         self.errors: list[Diagnostic] = []
+        self.broken: set[str] = set()  # families with an error (not reported again where they are used)
 
     def span(self, path: tuple, value: bool = False) -> Span:
         line, col = self.pos.value(path) if value else self.pos.key(path)
@@ -262,6 +263,7 @@ def _families(ck: _Checker, items, base: Path) -> dict[str, Family]:
                      f"family '{name}' needs a 'kind', one of {', '.join(KINDS)}", value="kind" in fam)
             continue
         spec = PARAMS[kind]
+        ck.broken.add(name)  # until it is built
         ck.keys(fam, path, ("name", "kind", *spec), f"a {kind} family")
         axes: list[tuple[str, list]] = []
         ok = True
@@ -274,7 +276,7 @@ def _families(ck: _Checker, items, base: Path) -> dict[str, Family]:
             if p in STRINGS:
                 vals = ck.strings(raw, path + (p,))
             else:
-                vals = ck.values(raw, path + (p,), integer=(p == "tines"))
+                vals = ck.values(raw, path + (p,), integer=(p == "tines"), positive=(p != "bend"))
             if vals is None:
                 ok = False
                 continue
@@ -295,6 +297,7 @@ def _families(ck: _Checker, items, base: Path) -> dict[str, Family]:
             ck.error(path, f"family '{name}' has no members")
         elif members is not None:
             out[name] = Family(name, kind, tuple(members))
+            ck.broken.discard(name)
     return out
 
 
@@ -364,7 +367,7 @@ def _templates(ck: _Checker, items, families: dict[str, Family], placements) -> 
         ck.keys(t, path, ("name", "kind", "families", *defaults), f"a {kind} template")
         fams = ck.strings(t.get("families", list(families)), path + ("families",)) or []
         for k, f in enumerate(fams):
-            if f not in families:
+            if f not in families and f not in ck.broken:
                 ck.error(path + ("families", k) if isinstance(t.get("families"), list) else path + ("families",),
                          f"no family named '{f}'{did_you_mean(f, families)}", value=True)
         axes = []
