@@ -381,8 +381,7 @@ def _templates(ck: _Checker, items, families: dict[str, Family], placements) -> 
         for inst in instances:
             lay = tp.layout(kind, inst)
             if tp.can_blocked(lay) is not None:
-                at = "can_y" if kind == "push-slot" and inst["can_y"] else "can_offset" if kind == "push-slot" \
-                    else "can_x"
+                at = "can_y" if inst["can_y"] and "can_y" in t else "can_offset" if kind == "push-slot" else "can_x"
                 ck.error(path + (at,) if at in t else path,
                          f"template '{name}': the can starts inside an obstacle at "
                          f"{', '.join(f'{k}={v:g}' for k, v in inst.items())}")

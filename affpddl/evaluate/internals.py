@@ -163,14 +163,48 @@ def judge_tool(backend, tool: str, state) -> dict[str, str]:
     return out
 
 
-def failed_condition(planned: Planned) -> str:
-    """The evaluator of the condition the search last failed to achieve ('' when none is recorded)."""
-    attachments = planned.task.domain.attachments
-    for t in reversed(planned.result.trace):
-        if t.kind == "exhausted" and t.condition.startswith("("):
-            predicate = t.condition[1:].split()[0].rstrip(")").lower()
-            att = attachments.get(predicate)
-            return att.evaluator if att is not None else predicate
+def _evaluators(domain, action) -> set[str]:
+    from affpddl.model import model as m
+
+    return {domain.attachments[a.predicate.lower()].evaluator for a in m.atoms_of(action.precondition)
+            if a.predicate.lower() in domain.attachments}
+
+
+def stroke_failure(planned: Planned, tool: str, body: str, region: str | None, mode: str) -> str:
+    """With `tool` taken (the domain's action whose RelationTuples make the end effector inherit an object's
+    affordances, applied to the initial state), the evaluator of the first precondition of the `mode` stroke
+    of `body` to `region` that is false ('' when all hold).  The stroke is the action whose preconditions
+    bind has-hook (pull) or has-flat-end (push); with no region (a pick), the conditions on a pose are left
+    out.  The same evaluators the planner asked, in the same context."""
+    from affpddl.planner.expansion import Act, Expander
+
+    domain, problem = planned.task.domain, planned.task.problem
+    robot = planned.backend.robot_name
+    ex = Expander(domain, problem, planned.backend)
+    state = initial_state(planned)
+    for action in domain.actions:
+        tuples = [t for t in action.semantics if t.relation.lower() == "affinh" and t.params]
+        if tuples:
+            t = tuples[0]
+            values = {str(t.entity).lower(): robot, str(t.params[0]).lower(): tool}
+            args = tuple(values.get(p.name.lower(), robot) for p in action.params)
+            state = ex.apply(Act(action, args, 0), state)
+            break
+    wanted = "has-hook" if mode == PULL else "has-flat-end"
+    for action in domain.actions:
+        if wanted not in _evaluators(domain, action):
+            continue
+        kinds = {"robot": robot, "pose": region, "physobj": body}
+        args = tuple(kinds.get(p.types[0].lower(), body) for p in action.params)
+        act = Act(action, args, 0)
+        here = ex.in_context(state, act)
+        for atom, negated in ex.preconditions(act):
+            if None in atom.args:
+                continue
+            if ex.holds(atom, here) == negated:
+                att = domain.attachments.get(atom.predicate.lower())
+                return att.evaluator if att is not None else atom.predicate
+        return ""
     return ""
 
 

@@ -178,7 +178,9 @@ def run_trial(spec: TrialSpec) -> dict:
         record["sim"] = _simulate(spec, planned, times, "simulate")
         record["exit_code"] = exitcodes.OK if record["sim"]["success"] else exitcodes.NO_PLAN
     else:
-        reason = rejection_reason(record["judgements"], spec.modes, ix.failed_condition(planned))
+        failing = "" if any(record["judgements"].get(m_) not in (None, "ok") for m_ in spec.modes) else \
+            ix.stroke_failure(planned, spec.tool, spec.can, spec.region, spec.modes[0])
+        reason = rejection_reason(record["judgements"], spec.modes, failing)
         record.update(verdict="rejected", reason=reason, planner_reason=planned.result.reason,
                       exit_code=exitcodes.NO_PLAN)
         if spec.forced and spec.k == 0:
