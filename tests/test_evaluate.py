@@ -96,7 +96,7 @@ BAD = [
     ("min > max", '[[family]]\nname = "s"\nkind = "stick"\nlength = { min = 0.6, max = 0.4 }\nwidth = 0.02\n'
                   '[[template]]\nname = "t"\nkind = "push-slot"\n', (6, 12), "range min 0.6 > max 0.4"),
     ("no members", '[[family]]\nname = "s"\nkind = "thesis"\nmember = []\n'
-                   '[[template]]\nname = "t"\nkind = "push-slot"\n', (6, 10), "no values"),
+                   '[[template]]\nname = "t"\nkind = "push-slot"\n', (6, 10), "family 's' has no members"),
     ("missing mesh glob", '[[family]]\nname = "m"\nkind = "mesh"\nglob = "meshes/*.stl"\n'
                           '[[template]]\nname = "t"\nkind = "push-slot"\n', (6, 8), "no mesh file matches"),
     ("can inside an obstacle", '[[family]]\nname = "s"\nkind = "stick"\nlength = 0.4\nwidth = 0.02\n'

@@ -2,8 +2,8 @@
 
 `load_grid(path)` reads a grid file (docs/evaluate.md), checks every key and value, and returns a `Grid`;
 any fault is a `DiagnosticError` of `FILE:LINE:COL: error: ...` diagnostics (exit 2), all found at once.
-`Grid.cells()` expands it: every template instance × each of its families' members × placement × seed, in
-the file's order, each a `Cell` with a stable id.  `Cell.problem(k)` writes the cell's problem (k = 0) or
+`Grid.cells()` expands it: every template instance × each of its families' members × placement × seed, each
+a `Cell` with a stable id, taken in turn from each (template, family) pair so that a cell limit samples all.  `Cell.problem(k)` writes the cell's problem (k = 0) or
 its k-th perturbed start (tool and can moved by up to ±jitter_position and turned by up to ±jitter_yaw, drawn
 from the grid seed, the cell and k): the same file and seed give the same text, byte for byte.
 
@@ -94,15 +94,23 @@ class Grid:
     templates: list[Template]
 
     def cells(self) -> list[Cell]:
-        out = []
+        """Every cell, taken in turn from each (template, family) pair in the file's order — within a pair:
+        instances, members, placements, seeds — so that the first N cells (`--max-cells N`) sample every
+        template and family."""
+        groups: list[list[Cell]] = []
         for t in self.templates:
-            for i, params in enumerate(t.instances):
-                for fname in t.families:
+            for fname in t.families:
+                group = []
+                for i, params in enumerate(t.instances):
                     for tool in self.families[fname].members:
                         for placement in self.placements:
                             for seed in self.seeds:
                                 cid = f"{t.name}-{i}.{tool.label}.{placement}.s{seed}"
-                                out.append(Cell(cid, t, i, params, tool, placement, seed, self))
+                                group.append(Cell(cid, t, i, params, tool, placement, seed, self))
+                groups.append(group)
+        out = []
+        for n in range(max((len(g) for g in groups), default=0)):
+            out.extend(g[n] for g in groups if n < len(g))
         return out
 
 
@@ -273,6 +281,10 @@ def _families(ck: _Checker, items, base: Path) -> dict[str, Family]:
                 ok = False
                 continue
             raw = fam.get(p, default)
+            if raw == []:
+                ck.error(path + (p,), f"family '{name}' has no members: '{p}' is an empty list", value=True)
+                ok = False
+                continue
             if p in STRINGS:
                 vals = ck.strings(raw, path + (p,))
             else:

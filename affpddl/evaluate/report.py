@@ -94,12 +94,10 @@ def markdown(summary: dict, grid_name: str) -> str:
            "Columns count the cells' nominal trials; robustness counts perturbed starts of accepted cells "
            "(docs/evaluate.md).", ""]
     out += _table("template", summary["templates"]) + [""] + _table("family", summary["families"]) + [""]
-    out += ["| rejection reason | cells |", "| --- | --- |"] + \
-        [f"| {k} | {v} |" for k, v in a["reasons"].items()] + [""]
-    out += ["| simulation failure (accepted) | cells |", "| --- | --- |"] + \
-        [f"| {k} | {v} |" for k, v in a["failures"].items()] + [""]
-    out += ["| forced run outcome | cells |", "| --- | --- |"] + \
-        [f"| {k} | {v} |" for k, v in a["forced_failures"].items()] + [""]
+    for title, key in (("rejection reason", "reasons"), ("simulation failure (accepted)", "failures"),
+                       ("forced run outcome", "forced_failures")):
+        rows = [f"| {k} | {v} |" for k, v in a[key].items()] or ["| (none) | 0 |"]
+        out += [f"| {title} | cells |", "| --- | --- |", *rows, ""]
     out.append(f"Median simulation time per run: {summary['simulate_s_median']} s.")
     return "\n".join(out) + "\n"
 
