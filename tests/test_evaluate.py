@@ -303,3 +303,24 @@ def test_a_trial_past_the_deadline_is_stopped_and_recorded(tmp_path):
     got = []
     LocalEngine(1).run(prepared.specs[:1], 0.5, got.append)  # 0.5 s: not even the imports finish
     assert [(r["trial"], r["status"], r["exit_code"]) for r in got] == [(prepared.specs[0].trial, "timeout", 3)]
+
+
+def test_mesh_family_problems_refer_to_copies_in_out(tmp_path):
+    import trimesh
+
+    (tmp_path / "meshes").mkdir()
+    for name, length in (("a.stl", 0.40), ("b.stl", 0.50)):
+        mesh = trimesh.creation.box(extents=(length, 0.02, 0.02))
+        mesh.apply_translation((length / 2, 0.0, 0.0))
+        mesh.export(tmp_path / "meshes" / name)
+    grid = _grid(tmp_path, '[[family]]\nname = "m"\nkind = "mesh"\nglob = "meshes/*.stl"\n'
+                           '[[template]]\nname = "t"\nkind = "pull-channel"\n')
+    prepared = prepare(grid, tmp_path / "out")
+    assert [c.tool.label for c in prepared.cells] == ["m-0", "m-1"]
+    assert len({c.tool.digest for c in prepared.cells}) == 2
+    for spec in prepared.specs:
+        text = Path(spec.problem).read_text()
+        assert '(mesh "../meshes/' in text
+        task = load(str(DOMAIN), spec.problem)
+        assert not [d for d in task.diagnostics if d.is_error]
+    assert len(list((tmp_path / "out" / "meshes").iterdir())) == 2
