@@ -266,7 +266,7 @@ def _families(ck: _Checker, items, base: Path) -> dict[str, Family]:
         if name in out:
             ck.error(path + ("name",), f"family '{name}' is defined twice", value=True)
             continue
-        if kind not in KINDS:
+        if not isinstance(kind, str) or kind not in KINDS:
             ck.error(path + ("kind",) if "kind" in fam else path,
                      f"family '{name}' needs a 'kind', one of {', '.join(KINDS)}", value="kind" in fam)
             continue
@@ -371,13 +371,15 @@ def _templates(ck: _Checker, items, families: dict[str, Family], placements) -> 
                      "a template needs a unique 'name' (letters, digits, '-' and '_')", value="name" in t)
             continue
         names.add(name)
-        if kind not in tp.TEMPLATES:
+        if not isinstance(kind, str) or kind not in tp.TEMPLATES:
             ck.error(path + ("kind",) if "kind" in t else path,
                      f"template '{name}' needs a 'kind', one of {', '.join(tp.TEMPLATES)}", value="kind" in t)
             continue
         defaults = tp.TEMPLATES[kind]
         ck.keys(t, path, ("name", "kind", "families", *defaults), f"a {kind} template")
-        fams = ck.strings(t.get("families", list(families)), path + ("families",)) or []
+        fams = (ck.strings(t["families"], path + ("families",)) or []) if "families" in t else list(families)
+        if not fams and not ck.broken:
+            ck.error(path, f"template '{name}' has no family to run with: the grid has no [[family]]")
         for k, f in enumerate(fams):
             if f not in families and f not in ck.broken:
                 ck.error(path + ("families", k) if isinstance(t.get("families"), list) else path + ("families",),
