@@ -12,9 +12,10 @@ when there is one.  What it uses of the rest of affpddl:
   out of the collision model; physics decides) whose prototype has the criteria that rejected the tool
   relaxed, so that the executor takes the rejected tool anyway with the grasps and uses it knows;
 - execution as `affpddl simulate` does (`SimWorld.from_scene`, `Executor.execute`) in a `WatchedWorld`, a
-  SimWorld that records each failed motion as a structured event (blocked by which obstacle; no IK at which
-  waypoint of a line; a line rejected in the model at which waypoint) and, every 0.1 s of simulated time, the
-  can's tilt and whether the tool touches it.
+  SimWorld that records each failed motion as a structured event (blocked, touching which obstacles or
+  bodies; no IK at which waypoint of a line; a line rejected in the model at which waypoint) and, every 0.1 s
+  of simulated time, the can's tilt and whether the tool touches it; and a `WatchedExecutor`, which notes
+  each action that could not be carried out with the events it caused.
 """
 
 from __future__ import annotations
@@ -236,9 +237,11 @@ def watched_world_class():
             ok = super().move_arm(waypoints, *args, **kwargs)
             if not ok:
                 touching = set()
-                for who in (self.robot_name, self.held()):
+                held = self.held()
+                for who in (self.robot_name, held):
                     if who is not None:
-                        touching.update(c.b for c in self.contacts(who) if c.b in self.obstacles)
+                        touching.update(c.b for c in self.contacts(who)
+                                        if c.b != held and (c.b in self.obstacles or c.b in self.bodies))
                 self.events.append({"kind": "blocked", "by": sorted(touching), "t": round(self.time, 3)})
             return ok
 
@@ -277,14 +280,33 @@ def tilt(T: np.ndarray) -> float:
     return float(math.acos(max(-1.0, min(1.0, float(T[2, 2])))))
 
 
-def simulate(planned: Planned, problem_file: str, *, replans: int, timeout: float | None, can: str, tool: str):
-    """Run the planned tree as `affpddl simulate` does; (ExecutionResult, events, watch, final can pose)."""
+def watched_executor_class():
     from affpddl.sim.execute import Executor
+
+    class WatchedExecutor(Executor):
+        """An Executor that notes each action that could not be carried out, with the events it caused."""
+
+        def run_action(self, leaf, state, following):
+            mark = len(self.sim.events)
+            new = super().run_action(leaf, state, following)
+            if new is None:
+                self.sim.failed_actions.append({"action": self.action_of.get(leaf.id, leaf.id),
+                                                "events": self.sim.events[mark:]})
+            return new
+
+    return WatchedExecutor
+
+
+def simulate(planned: Planned, problem_file: str, *, replans: int, timeout: float | None, can: str, tool: str):
+    """Run the planned tree as `affpddl simulate` does; (ExecutionResult, events, failed actions, watch, final
+    can pose)."""
+    Executor = watched_executor_class()
 
     scene = planned.task.problem.scene
     world = watched_world_class()
     with world.from_scene(scene, Path(problem_file).resolve().parent) as sim:
         sim.events = []
+        sim.failed_actions = []
         watch = {"max_tilt": 0.0, "touched": False}
 
         def look(s) -> None:
@@ -297,7 +319,7 @@ def simulate(planned: Planned, problem_file: str, *, replans: int, timeout: floa
         sim.add_step_hook(look)
         executor = Executor(planned.task.domain, planned.task.problem, planned.backend, sim, timeout=timeout)
         outcome = executor.execute(replans=replans, first=planned.result)
-        return outcome, list(sim.events), watch, sim.body_pose(can)
+        return outcome, list(sim.events), list(sim.failed_actions), watch, sim.body_pose(can)
 
 
 def region_box(planned: Planned, name: str):

@@ -7,11 +7,13 @@ planner verdict: accepted | rejected | limit | error, with a reason when not acc
     shape:no-hook, shape:no-flat-end, shape:too-wide (the gap), shape:too-short, shape:too-wide-and-short,
     shape:not-rigid, shape:other, grasp:too-thick, grasp:none-reachable, reach:object, reach:pose,
     path:no-straight-line, search:limit, input:<message> (error), other:<evaluator>
-simulation outcome: success, or blocked (by which obstacles), no-ik (at waypoint i of a line),
-    line-rejected (a line checked in the model collides or jumps at waypoint i), tipped (the can's axis more
-    than 45° off the vertical at the end), escaped (a pull whose tool touched the can left it short),
-    missed (the can ended d metres from its region; for a pick, not held), replan-failed (re-planning from the
-    observed state found no plan)
+simulation outcome: success, or the first that applies: tipped (the can's axis more than 45° off the
+    vertical at the end); for the last action that could not be carried out, its last motion event:
+    blocked (touching which obstacles or bodies), no-ik (at waypoint i of a line), line-rejected (a line
+    checked in the model collides or jumps at waypoint i), or no-path (it found no collision-free approach or
+    path, and did not move); escaped (every action ran, the plan pulls, the tool touched the can and left it
+    short); missed (every action ran, the can ended d metres from its region; for a pick, not held).
+    `replan_failed` says whether re-planning from the observed state found no plan.
 forced run (a rejection, nominal start only): the rejected tool planned with the criteria that rejected it
     relaxed and its collisions ignored in the model, then run in physics (collisions on): success / the
     simulation outcome above, or untried with why (no use of the needed kind, no reachable grasp, no plan).
@@ -78,34 +80,34 @@ def rejection_reason(judgements: dict[str, str], modes, evaluator: str) -> str:
             }.get(evaluator, f"other:{evaluator or 'unknown'}")
 
 
-def sim_outcome(spec: TrialSpec, planned, outcome, events, watch, can_pose) -> dict:
+def sim_outcome(spec: TrialSpec, planned, outcome, events, failed, watch, can_pose) -> dict:
     """The simulation's outcome in the fixed taxonomy (module docstring), with its measurements."""
     from affpddl.evaluate import internals as ix
 
     final_tilt = ix.tilt(can_pose)
     out = {"success": bool(outcome.success), "failure": None, "tilt_deg": round(math.degrees(final_tilt), 1),
            "max_tilt_deg": round(math.degrees(watch["max_tilt"]), 1), "touched": watch["touched"],
-           "distance": None, "runs": len(outcome.runs), "events": events[-5:]}
+           "distance": None, "runs": len(outcome.runs), "events": events[-5:], "failed_actions": failed[-3:],
+           "replan_failed": outcome.reason.startswith("re-planning found no plan"),
+           "detail": outcome.reason}  # the executor's own words, for a person; nothing is read from them
     if spec.region is not None:
         c, h = ix.region_box(planned, spec.region)
         gap = np.maximum(0.0, np.abs(can_pose[:2, 3] - c[:2]) - h[:2])
         out["distance"] = round(float(np.linalg.norm(gap)), 4)
     if outcome.success:
         return out
-    last = outcome.runs[-1] if outcome.runs else None
-    failed_action = last is not None and bool(last.failure)
     plan_pulls = any(n == "pull" for run in outcome.runs for n, _ in run.plan)
     if final_tilt > ix.TIPPED:
         out["failure"] = "tipped"
-    elif outcome.reason.startswith("re-planning found no plan"):
-        out["failure"] = "replan-failed"
-    elif failed_action and events:
-        ev = events[-1]
+    elif failed and failed[-1]["events"]:
+        ev = failed[-1]["events"][-1]
         out["failure"] = ev["kind"]
         if ev["kind"] == "blocked":
             out["blocked_by"] = ev["by"]
         else:
             out["waypoint"] = ev["waypoint"]
+    elif failed:
+        out["failure"] = "no-path"
     elif plan_pulls and watch["touched"]:
         out["failure"] = "escaped"
     else:
@@ -117,10 +119,10 @@ def _simulate(spec: TrialSpec, planned, times: dict, key: str) -> dict:
     from affpddl.evaluate import internals as ix
 
     t0 = time.perf_counter()
-    outcome, events, watch, can_pose = ix.simulate(planned, spec.problem, replans=spec.replans,
-                                                   timeout=spec.timeout, can=spec.can, tool=spec.tool)
+    outcome, events, failed, watch, can_pose = ix.simulate(planned, spec.problem, replans=spec.replans,
+                                                           timeout=spec.timeout, can=spec.can, tool=spec.tool)
     times[key] = time.perf_counter() - t0
-    return sim_outcome(spec, planned, outcome, events, watch, can_pose)
+    return sim_outcome(spec, planned, outcome, events, failed, watch, can_pose)
 
 
 RELAX = {"shape:too-wide": (True, False), "shape:too-short": (False, True),
