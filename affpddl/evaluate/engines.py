@@ -24,7 +24,6 @@ import os
 import signal
 import time
 import traceback
-from dataclasses import asdict
 from multiprocessing.connection import wait
 from typing import Callable, Iterable
 
@@ -176,7 +175,3 @@ class RayEngine:
         finally:
             for ref in flying:
                 ray.cancel(ref, force=True)
-
-
-def spec_to_dict(spec: TrialSpec) -> dict:
-    return asdict(spec)

@@ -25,7 +25,7 @@ import math
 import os
 import resource
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -196,7 +196,3 @@ def _finish(record: dict, times: dict, t_start: float) -> dict:
     record["peak_rss_mb"] = _peak_mb()
     record["worker"] = os.getpid()
     return record
-
-
-def spec_dict(spec: TrialSpec) -> dict:
-    return asdict(spec)
