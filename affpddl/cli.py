@@ -481,7 +481,7 @@ def render(domain, problem, output, tree_file, eye, target, size, timeout, allow
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), required=True,
               help="The folder for the problems, trials.jsonl, the summaries and the pictures.")
 @click.option("--jobs", type=click.IntRange(min=1), help="Worker processes (default: the machine's cores).")
-@click.option("--ray", "ray_address", is_flag=False, flag_value="local", default=None,
+@click.option("--ray", "ray_address", is_flag=False, flag_value="local", default=None, metavar="[ADDRESS]",
               help="Run the trials as Ray tasks: a local Ray, or the cluster at ADDRESS ('auto': the running one). "
                    "Needs pip install 'affpddl[ray]'.")
 @click.option("--max-cells", type=click.IntRange(min=1), help="Run only the grid's first N cells.")

@@ -70,7 +70,8 @@ def main() -> None:
         remote, records = run(args.grid, args.cells, args.jobs, engine=RayEngine(None, args.jobs))
     finally:
         ray.shutdown()
-    print(f"ray local, {args.jobs} CPUs: {args.cells} cells in {remote:.0f} s = {args.cells / remote * 60:.2f} cells/min "
+    print(f"ray local, {args.jobs} CPUs: {args.cells} cells in {remote:.0f} s = "
+          f"{args.cells / remote * 60:.2f} cells/min "
           f"(Ray start-up included)")
     print("  " + costs(records))
     print(f"ray / local wall time: {remote / local:.2f}")

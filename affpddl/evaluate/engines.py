@@ -19,6 +19,7 @@ deadline is `ray.wait(..., timeout=...)` and `ray.cancel(ref, force=True)`, whic
 
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
 import os
 import signal
@@ -139,10 +140,11 @@ class RayEngine:
         self.ray = ray
         self.jobs = max(1, int(jobs))
         if not ray.is_initialized():
+            quiet = {"log_to_driver": False, "logging_level": logging.ERROR}  # nothing but errors on stderr
             if address is None:
-                ray.init(num_cpus=self.jobs, include_dashboard=False, log_to_driver=False)
+                ray.init(num_cpus=self.jobs, include_dashboard=False, **quiet)
             else:
-                ray.init(address=address, log_to_driver=False)
+                ray.init(address=address, **quiet)
         self.remote = ray.remote(max_retries=0)(safe_trial)
 
     def run(self, specs: Iterable[TrialSpec], deadline: float, on_record: OnRecord) -> None:

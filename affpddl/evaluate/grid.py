@@ -3,9 +3,10 @@
 `load_grid(path)` reads a grid file (docs/evaluate.md), checks every key and value, and returns a `Grid`;
 any fault is a `DiagnosticError` of `FILE:LINE:COL: error: ...` diagnostics (exit 2), all found at once.
 `Grid.cells()` expands it: every template instance × each of its families' members × placement × seed, each
-a `Cell` with a stable id, taken in turn from each (template, family) pair so that a cell limit samples all.  `Cell.problem(k)` writes the cell's problem (k = 0) or
-its k-th perturbed start (tool and can moved by up to ±jitter_position and turned by up to ±jitter_yaw, drawn
-from the grid seed, the cell and k): the same file and seed give the same text, byte for byte.
+a `Cell` with a stable id, taken in turn from each (template, family) pair so that a cell limit samples all.
+`Cell.problem(k)` writes the cell's problem (k = 0) or its k-th perturbed start (tool and can moved by up to
+±jitter_position and turned by up to ±jitter_yaw, drawn from the grid seed, the cell and k): the same file
+and seed give the same text, byte for byte.
 
 Range values: a number; a list of numbers (each one); or `{min = A, max = B, steps = N}` (N evenly spaced
 values from A to B; N = 1 gives A).

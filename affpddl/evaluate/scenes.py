@@ -77,7 +77,8 @@ def problem_text(cell, k: int = 0, mesh_ref: str | None = None) -> str:
                             if n != "file")
     lines = [f"; affpddl evaluate: grid '{cell.grid.name}', cell {cell.id}" + (f", perturbed start {k}" if k else ""),
              f"; template {cell.template.name} ({cell.template.kind}): {params}",
-             f"; tool {cell.tool.label} ({tool_params or cell.tool.mesh}), placement {cell.placement}, seed {cell.seed}",
+             f"; tool {cell.tool.label} ({tool_params or cell.tool.mesh}), placement {cell.placement}, "
+             f"seed {cell.seed}",
              *(f"; {n}" for n in notes),
              f"(define (problem cell-{_stable_int(cell.id, k) % 10 ** 8:08d})",
              "  (:domain tool-use)",
