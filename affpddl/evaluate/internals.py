@@ -41,6 +41,14 @@ class Planned:
     times: dict = field(default_factory=dict)  # parse, geometry, search (s)
 
 
+def use_shape_cache(folder: str) -> None:
+    """Keep the tools' shape analyses (convex parts, superquadrics) in `folder`, as `plan --cache-dir` does:
+    shared by the workers (each file is written whole, then renamed) and by a resumed run."""
+    from affpddl.semattach.shapes.parts import set_disk_cache
+
+    set_disk_cache(folder)
+
+
 def _timed(backend, clock: list) -> None:
     """Wrap the backend's evaluate and sample so the time spent in them is added to clock[0]."""
     for name in ("evaluate", "sample"):

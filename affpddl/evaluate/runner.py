@@ -6,6 +6,7 @@ OUT/ after a run (docs/evaluate.md):
     problems/        every cell's problem, and its perturbed starts (CELL.pK.pddl): each one can be run alone,
                      `affpddl simulate OUT/domain.pddl OUT/problems/CELL.pddl`
     meshes/          copies of a mesh family's files, named by their hash (the problems refer to them)
+    cache/           the tools' shape analyses, shared by the workers and by a resumed run (`plan --cache-dir`)
     trials.jsonl     one JSON line per finished trial, appended as trials finish
     summary.json, summary.md, heatmap-TEMPLATE.png, times.png   (affpddl.evaluate.report)
 
@@ -89,7 +90,8 @@ def prepare(grid_file: str | Path, out: Path, max_cells: int | None = None) -> P
                     ("scene_hash", hashlib.sha256(text.encode()).hexdigest()[:16]),
                     ("tool_hash", cell.tool.digest[:16]))
             specs.append(TrialSpec(f"{cell.id}/{k}", cell.id, k, domain, str(path.resolve()), can, tool, region,
-                                   cell.modes, grid.timeout, grid.replans, grid.forced, meta))
+                                   cell.modes, grid.timeout, grid.replans, grid.forced, meta,
+                                   str((out / "cache").resolve())))
     return Prepared(grid, cells, specs)
 
 

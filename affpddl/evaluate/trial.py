@@ -47,6 +47,7 @@ class TrialSpec:
     replans: int
     forced: bool
     meta: tuple[tuple[str, object], ...] = ()  # copied into the record (template, family, parameters, hashes)
+    cache_dir: str | None = None  # where the workers share the tools' shape analyses (OUT/cache)
 
 
 def _reset_peak() -> None:
@@ -156,6 +157,8 @@ def run_trial(spec: TrialSpec) -> dict:
     from affpddl.evaluate import internals as ix
 
     _reset_peak()
+    if spec.cache_dir:
+        ix.use_shape_cache(spec.cache_dir)
     record = {"trial": spec.trial, "cell": spec.cell, "k": spec.k, **dict(spec.meta), "status": "done",
               "verdict": None, "reason": None, "judgements": {}, "chosen": None, "sim": None, "forced": None}
     times: dict[str, float] = {}
