@@ -27,6 +27,11 @@ def _label(value) -> str:
     return value if isinstance(value, str) else f"{value:g}"
 
 
+def _order(v):
+    """Numbers by value, then names."""
+    return (True, v, 0.0) if isinstance(v, str) else (False, "", float(v))
+
+
 def _panel(family: str, records: list[dict]):
     """(title, x axis (name, values), y axis or None, {(x, y): [records]}) for one family's nominal trials."""
     params: dict[str, set] = defaultdict(set)
@@ -40,8 +45,8 @@ def _panel(family: str, records: list[dict]):
         xs = ("placement", placements)
         ys = None
     else:
-        xs = (varying[0], sorted(params[varying[0]], key=str))
-        ys = (varying[1], sorted(params[varying[1]], key=str)) if len(varying) > 1 else None
+        xs = (varying[0], sorted(params[varying[0]], key=_order))
+        ys = (varying[1], sorted(params[varying[1]], key=_order)) if len(varying) > 1 else None
     cells: dict[tuple, list] = defaultdict(list)
     for r in records:
         p = r.get("tool_params") or {}

@@ -10,7 +10,7 @@ rejected and the forced run failed); a forced run that could not be tried answer
 comes from the records: summary.json can be recomputed from trials.jsonl.
 
 Pictures (Pillow): `heatmap-TEMPLATE.png`, one panel per family over its parameters that vary (two: a
-grid; one: a row), each cell coloured by the success fraction of the nominal trials there (red 0 to green
+grid; one: a row; of more, the first two by name, the others pooled in each square), each cell coloured by the success fraction of the nominal trials there (red 0 to green
 1; grey: no accepted plan — the letter says why: R rejected, L limit, E error, X crashed or timeout);
 `times.png`, histograms of the decision and simulation times.
 """
