@@ -15,7 +15,6 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
-import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -40,8 +39,6 @@ from affpddl.bt.model import (
 from affpddl.cli import main
 from affpddl.frontend import load
 from affpddl.planner.plan import plan_task
-
-import affpddl.planner.output  # noqa: F401  (imported by `plan`; imported here so that no import is timed)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,21 +71,14 @@ def element_depth(root: ET.Element) -> int:
     return deepest
 
 
-def timed_plan(*args: str):
-    start = time.perf_counter()
-    result = CliRunner().invoke(main, ["plan", *args])
-    return result, time.perf_counter() - start
+def plan_command(*args: str):
+    return CliRunner().invoke(main, ["plan", *args])
 
 
 # ------------------------------------------------------------------------------ affpddl plan --
 
-#: Seconds that `affpddl plan` may take beyond the search for the tree and for the plan, with room
-#: for a loaded 2-core machine.  Measured on an idle one for 2000 steps: about 0.3 s for the tree
-#: (56 MB of XML: the indentation grows with the depth) and 2 s for the plan, which ticks the tree:
-#: every tick checks the postconditions from the root down to the running action, n^2/2 PPAs in all.
-#: (Recording the ticks' events, or making every node's path, would take far longer.)
-TREE_SECONDS = {500: 1.5, 2000: 4.0}
-PLAN_SECONDS = {500: 1.5, 2000: 8.0}
+# What writing the tree and the plan cost beyond the search is measured by bench/deep_trees.py (CPU time,
+# ratios in one run), not here: a shared machine's load would make any limit here fail or mean nothing.
 
 
 @pytest.mark.parametrize("steps", [500, 2000])
@@ -98,31 +88,22 @@ def test_a_long_plan_gives_its_tree_and_its_plan(tmp_path, steps):
     problem.write_text(line_problem(steps))
     moves = [f"(move c{i} c{i + 1})" for i in range(steps)]
 
-    start = time.perf_counter()
     task = load(domain, problem)
     answer = plan_task(task.domain, task.problem)
-    search = time.perf_counter() - start
     assert [f"({name} {' '.join(args)})" for name, args in answer.actions] == moves
 
     out = tmp_path / "tree.xml"
-    result, seconds = timed_plan(str(domain), str(problem), "-o", str(out))
+    result = plan_command(str(domain), str(problem), "-o", str(out))
     assert result.exit_code == 0, result.output
     root = ET.parse(out).getroot()
     assert root.tag == "root" and root[0].tag == "BehaviorTree"
     # root, BehaviorTree, a ReactiveFallback and a ReactiveSequence per step, the deepest leaves
     assert element_depth(root) == 2 * steps + 3
     assert [f"(move {e.get('from')} {e.get('to')})" for e in root[0].iter("move")] == moves
-    tree_seconds = seconds - search
 
-    result, seconds = timed_plan(str(domain), str(problem), "--format", "plan")
+    result = plan_command(str(domain), str(problem), "--format", "plan")
     assert result.exit_code == 0, result.output
     assert result.stdout == "".join(f"{m}\n" for m in moves) + f"; cost = {steps} (unit cost)\n"
-    plan_seconds = seconds - search
-
-    measured = f"{steps} steps: search {search:.2f} s, then tree {tree_seconds:.2f} s, plan {plan_seconds:.2f} s"
-    print(measured)
-    assert tree_seconds < TREE_SECONDS[steps], measured
-    assert plan_seconds < PLAN_SECONDS[steps], measured
 
 
 # ------------------------------------------------------------------------------- deep models --

@@ -4,13 +4,24 @@ Each timed test writes a task that is small to read but long to plan in one phas
 action whose parameters no static atom constrains: trucks x locations^2 instances), the mutex
 computation (h^2 on a long line of cells: its pairs spread one cell per round), the regression
 search (pigeonhole: n + 1 pigeons, n holes; unsolvable, and only exhaustion shows it).  `affpddl plan
---timeout 1` must exit 3 within 1.5 s of the in-process call (1 s and 10 %, with room for a loaded
-2-core machine), not before 1 s, naming the phase it interrupted; and the test shows, by measuring
-a smaller version or the phase itself, that the work would have gone on far longer.
+--timeout 1` must exit 3 naming the phase it interrupted, after 1 s and at most 1.5 s (1 s and 50 %);
+and the test shows, by measuring a smaller version or the phase itself, that the work would have gone
+on far longer.
+
+The limit is wall-clock time, and a loaded 2-core machine (six test processes and other engineers'
+jobs) stretches every phase's wall-clock time: a deadline meant for the mutexes would fall in the
+grounding.  So the phase tests run with the deadline's clock made this process's CPU time (the
+`cpu_clock` fixture: `time.monotonic` is `time.process_time` for the test), which the load does not
+stretch: the phases take the same CPU time on a busy machine as on an idle one, and the bounds are
+CPU time.  One test keeps the wall clock: the command ends with exit 3 not before 1 s of wall-clock
+time, having used at most 1.5 s of CPU time (whatever it runs after the deadline is its own CPU
+time, however long it waited for a core).
 
 The semantic planner (Algorithm 2, affpddl/planner/expansion.py) checks its deadline before every
 predicate it evaluates, not only once per expansion: an expansion may evaluate dozens of geometric
-predicates.  With predicates of 50 ms, a 0.3 s limit ends it within 0.45 s.
+predicates.  With predicates of 50 ms (slept, so counted, not timed), a 0.3 s limit ends it after at
+most 0.3 / 0.05 + 1 = 7 predicates however slow the machine; checked once per expansion it went on
+to 17.
 """
 
 from __future__ import annotations
@@ -19,6 +30,7 @@ import re
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 from click.testing import CliRunner
@@ -37,7 +49,7 @@ from affpddl.semattach.interface import FunctionBackend
 import affpddl.planner.output  # noqa: F401  (imported by `plan`; imported here so that no import is timed)
 
 LIMIT = 1.0
-ALLOWED = 1.5  # 1 s + 10 %, and room for a loaded machine
+ALLOWED = 1.5  # s of CPU time: 1 s + 50 %
 
 
 # ------------------------------------------------------------------------------------- tasks --
@@ -103,54 +115,75 @@ def write(tmp_path):
     return write
 
 
+class Took(NamedTuple):
+    wall: float  # s, wall-clock
+    cpu: float  # s, this process's CPU time (every thread)
+
+
 def timed_plan(*args: str):
-    """`affpddl plan ARGS` in-process, and its wall time."""
-    start = time.perf_counter()
+    """`affpddl plan ARGS` in-process, and the time it took (wall-clock, CPU)."""
+    wall, cpu = time.perf_counter(), time.process_time()
     result = CliRunner().invoke(main, ["plan", *args])
-    return result, time.perf_counter() - start
+    return result, Took(time.perf_counter() - wall, time.process_time() - cpu)
 
 
-def assert_stopped_by_the_timeout(result, seconds: float, phase: str) -> None:
+@pytest.fixture
+def cpu_clock(monkeypatch):
+    """The deadline's clock (time.monotonic, read by affpddl.planner.limits and heuristics) made this
+    process's CPU time for the test."""
+    monkeypatch.setattr(time, "monotonic", time.process_time)
+
+
+def assert_stopped_on_cpu_time(result, took: Took, phase: str) -> None:
     assert result.exit_code == exitcodes.LIMIT, result.output
     assert "Traceback" not in result.output
     assert f"affpddl: no plan yet: the time limit ({LIMIT:g} s) was reached {phase}" in result.stderr, result.stderr
-    assert LIMIT <= seconds <= ALLOWED, f"--timeout {LIMIT:g} ended the command after {seconds:.2f} s"
+    assert LIMIT <= took.cpu <= ALLOWED, f"--timeout {LIMIT:g} ended the command after {took.cpu:.2f} s of CPU time"
 
 
 # ------------------------------------------------------------------------------------- tests --
 
-def test_timeout_is_honoured_while_grounding(write):
+def test_timeout_on_the_wall_clock_ends_the_command(write):
+    result, took = timed_plan(*write(pigeon_task(14), "pigeons"), "--timeout", str(LIMIT))
+    assert result.exit_code == exitcodes.LIMIT, result.output
+    assert "Traceback" not in result.output
+    assert f"affpddl: no plan yet: the time limit ({LIMIT:g} s) was reached" in result.stderr, result.stderr
+    assert took.wall >= LIMIT, f"--timeout {LIMIT:g} ended the command after {took.wall:.2f} s"
+    assert took.cpu <= ALLOWED, f"--timeout {LIMIT:g}: the command used {took.cpu:.2f} s of CPU time"
+
+
+def test_timeout_is_honoured_while_grounding(write, cpu_clock):
     trucks, locations = 16, 150
     files = write(drive_task(trucks, locations), "drive")
-    result, seconds = timed_plan(*files, "--timeout", str(LIMIT))
-    assert_stopped_by_the_timeout(result, seconds, "while grounding the task")
+    result, took = timed_plan(*files, "--timeout", str(LIMIT))
+    assert_stopped_on_cpu_time(result, took, "while grounding the task")
 
     # Without the limit: grounding alone takes far longer.  It is at least linear in the number of
     # instances, so a small version (1 truck, 40 locations) measures a lower bound.
     small = load(*write(drive_task(1, 40), "drive-small"))
-    start = time.perf_counter()
+    start = time.process_time()
     task = ground(small.domain, small.problem)
-    per_instance = (time.perf_counter() - start) / len(task.actions)
+    per_instance = (time.process_time() - start) / len(task.actions)
     assert len(task.actions) == 40 * 40  # (drive t0 l0 l0) too: nothing says ?from and ?to differ
     estimate = per_instance * trucks * locations ** 2
-    assert estimate > 3 * LIMIT, f"grounding would take only about {estimate:.1f} s: make the task larger"
+    assert estimate > 3 * ALLOWED, f"grounding would take only about {estimate:.1f} s: make the task larger"
 
 
-def test_timeout_is_honoured_while_computing_the_mutexes(write):
+def test_timeout_is_honoured_while_computing_the_mutexes(write, cpu_clock):
     files = write(line_task(800), "line")
     loaded = load(*files)
-    start = time.perf_counter()
+    start = time.process_time()
     task = ground(loaded.domain, loaded.problem)
-    assert time.perf_counter() - start < 0.5 * LIMIT  # the time goes to the mutexes, not to grounding
+    assert time.process_time() - start < 0.5 * LIMIT  # the time goes to the mutexes, not to grounding
 
-    result, seconds = timed_plan(*files, "--timeout", str(LIMIT))
-    assert_stopped_by_the_timeout(result, seconds, "while computing the mutexes")
+    result, took = timed_plan(*files, "--timeout", str(LIMIT))
+    assert_stopped_on_cpu_time(result, took, "while computing the mutexes")
 
     # Without the limit, h^2 alone runs for more than 2 s (then gives up at its own 5 s budget).
     assert heuristics.pair_reachable(task, time_limit=2.0) is None
 
 
-def test_timeout_is_honoured_in_the_search(write):
+def test_timeout_is_honoured_in_the_search(write, cpu_clock):
     # The search proves pigeonhole unsolvable only by exhausting it; count that on small sizes.
     counts = []
     for holes in (6, 7):
@@ -162,8 +195,8 @@ def test_timeout_is_honoured_in_the_search(write):
     assert growth > 3
 
     holes = 14
-    result, seconds = timed_plan(*write(pigeon_task(holes), "pigeons"), "--timeout", str(LIMIT))
-    assert_stopped_by_the_timeout(result, seconds, "after")
+    result, took = timed_plan(*write(pigeon_task(holes), "pigeons"), "--timeout", str(LIMIT))
+    assert_stopped_on_cpu_time(result, took, "after")
     expanded = int(result.stderr.split(" after ")[1].split()[0])
     assert expanded > 1000
     needed = counts[1] * growth ** (holes - 7)  # subgoals to exhaust the search, at least
@@ -172,9 +205,7 @@ def test_timeout_is_honoured_in_the_search(write):
 
 def test_max_expansions_ends_the_search_after_exactly_that_many(write):
     files = write(pigeon_task(14), "pigeons")
-    start = time.perf_counter()
     result = CliRunner().invoke(main, ["plan", *files, "--max-expansions", "500"])
-    assert time.perf_counter() - start < 5
     assert result.exit_code == exitcodes.LIMIT, result.output
     assert result.stderr.strip() == "affpddl: no plan yet: the expansion limit (500) was reached after 500 expansions"
 
@@ -199,10 +230,10 @@ def test_a_deadline_is_shared_by_the_phases(write):
     task = load(*write(drive_task(8, 150), "drive"))
     deadline = Deadline(0.3)
     time.sleep(0.2)
-    start = time.perf_counter()
+    start = time.process_time()
     with pytest.raises(SearchLimit) as caught:
         ground(task.domain, task.problem, deadline=deadline)
-    assert time.perf_counter() - start < 0.1 + 0.15
+    assert time.process_time() - start < 0.1 + 0.15  # CPU time: at most what 0.1 s of wall-clock time allows
     assert "the time limit (0.3 s) was reached while grounding the task" == caught.value.reason
     assert Deadline(None).remaining() is None and not Deadline(None).expired()
     with pytest.raises(SearchLimit):
@@ -214,7 +245,8 @@ def test_a_deadline_is_shared_by_the_phases(write):
 TOOLUSE = Path(__file__).resolve().parents[1] / "domains" / "tooluse.pddl"
 SLOW = 0.05  # seconds per predicate: a geometric one takes up to ~0.1 s
 SEMANTIC_LIMIT = 0.3
-SEMANTIC_ALLOWED = 0.45
+# Predicates that may start before the limit: each takes at least SLOW of wall-clock time, whatever the load
+SEMANTIC_CALLS = round(SEMANTIC_LIMIT / SLOW) + 1
 
 
 def tooluse_problem(goal: str, scene: bool = True) -> str:
@@ -273,7 +305,8 @@ class OncePerExpansion(Expander):
 def test_the_semantic_planner_checks_the_deadline_before_each_predicate(write):
     """One expansion of Algorithm 2 may evaluate dozens of geometric predicates; checked only between
     expansions, a 0.3 s limit ended the run after 0.86 s (17 predicates).  Checked before each
-    predicate, it ends it within one predicate of the limit."""
+    predicate, it ends it within one predicate of the limit: counted in predicates (each sleeps SLOW),
+    not timed."""
     files = write((TOOLUSE.read_text(), tooluse_problem("(objectAtPose can near)")), "tooluse")
     task = load(*files)
 
@@ -282,18 +315,15 @@ def test_the_semantic_planner_checks_the_deadline_before_each_predicate(write):
     expander = Expander(task.domain, task.problem, slow_backend(calls), timeout=SEMANTIC_LIMIT)
     with pytest.raises(SearchLimit) as caught:
         expander.solve()
-    seconds = time.perf_counter() - start
+    assert time.perf_counter() - start >= SEMANTIC_LIMIT
     assert caught.value.reason == f"the time limit ({SEMANTIC_LIMIT:g} s) was reached"
-    assert SEMANTIC_LIMIT <= seconds <= SEMANTIC_ALLOWED, f"the limit ended the search after {seconds:.2f} s"
-    assert len(calls) <= SEMANTIC_ALLOWED / SLOW
+    assert 1 <= len(calls) <= SEMANTIC_CALLS, f"{len(calls)} predicates evaluated"
 
     # The same search checked once per expansion goes on well past the limit: the test would see it.
     calls_before = len(calls)
-    start = time.perf_counter()
     with pytest.raises(SearchLimit):
         OncePerExpansion(task.domain, task.problem, slow_backend(calls), timeout=SEMANTIC_LIMIT).solve()
-    assert time.perf_counter() - start > SEMANTIC_ALLOWED
-    assert len(calls) - calls_before > SEMANTIC_ALLOWED / SLOW
+    assert len(calls) - calls_before > 2 * SEMANTIC_CALLS
 
 
 def test_the_semantic_planner_timeout_ends_the_command_with_exit_3(write, tmp_path):
@@ -303,8 +333,8 @@ def test_the_semantic_planner_timeout_ends_the_command_with_exit_3(write, tmp_pa
     (tmp_path / f"{module}.py").write_text(
         f"import sys, time\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "from test_limits import symbolic_world\n"
-        "_b = symbolic_world().backend()\n"
-        + "".join(f"def {n.replace('-', '_')}(args, state):\n    time.sleep({SLOW})\n"
+        "_b = symbolic_world().backend()\nCALLS = []\n"
+        + "".join(f"def {n.replace('-', '_')}(args, state):\n    CALLS.append(1)\n    time.sleep({SLOW})\n"
                   f"    return _b.evaluate({n!r}, args, state)\n" for n in names)
         + "".join(f"def {n.replace('-', '_')}(entity, params, state):\n"
                   f"    return _b.sample({n!r}, entity, params, state)\n" for n in ("straight-line-poses", "reachable-poses"))
@@ -317,11 +347,10 @@ def test_the_semantic_planner_timeout_ends_the_command_with_exit_3(write, tmp_pa
     files = write((head + "(:attachments" + section + "\n\n" + tail,
                    tooluse_problem("(objectAtPose can near)", scene=False)), "slow-tooluse")
 
-    start = time.perf_counter()
-    load(*files)  # what the command does before planning, timed to be allowed for
-    reading = time.perf_counter() - start
-    result, seconds = timed_plan(*files, "--allow-code", "--timeout", str(SEMANTIC_LIMIT))
+    result, took = timed_plan(*files, "--allow-code", "--timeout", str(SEMANTIC_LIMIT))
     assert result.exit_code == exitcodes.LIMIT, result.output
     assert "Traceback" not in result.output
     assert result.stderr.startswith(f"affpddl: no plan yet: the time limit ({SEMANTIC_LIMIT:g} s) was reached after ")
-    assert seconds <= SEMANTIC_ALLOWED + 2 * reading + 0.1, f"--timeout {SEMANTIC_LIMIT} took {seconds:.2f} s"
+    assert took.wall >= SEMANTIC_LIMIT
+    calls = sys.modules[module].CALLS  # the module the command imported (--allow-code)
+    assert 1 <= len(calls) <= SEMANTIC_CALLS, f"{len(calls)} predicates evaluated"

@@ -10,8 +10,9 @@ import json
 
 from affpddl.bt.xml import to_xml
 from affpddl.model import model as m
+from affpddl.planner.chain import chain_order
 from affpddl.planner.plan import PlanResult
-from affpddl.planner.tree import build_tree, tick_order
+from affpddl.planner.tree import build_tree
 
 
 def _num(x: float) -> str:
@@ -23,10 +24,11 @@ def render_plan(domain: m.Domain, problem: m.Problem, result: PlanResult, fmt: s
     goal = frozenset(result.steps[-1].after) if result.steps else next(
         (frozenset(g) for g in task.goals), frozenset()
     )
-    plan_tree = build_tree(domain, task, result.steps, goal)
     if fmt == "bt":
-        return to_xml(plan_tree.tree)
-    status, executed = tick_order(plan_tree, task)
+        return to_xml(build_tree(domain, task, result.steps, goal).tree)
+    # the order the tree's ticks run the actions in (affpddl.planner.chain: the same as ticking the tree
+    # with affpddl.bt.tick, in time linear in the plan's length)
+    status, executed = chain_order(result.steps, goal, task.init)
     if status != "SUCCESS":  # the construction guarantees success: this is a bug
         raise AssertionError(f"the tree ticks to {status} against the model")
     cost = sum(a.cost for a in executed)
