@@ -200,7 +200,7 @@ GRIPPER_PLAN = """(pick ball1 rooma left)
 def gripper():
     folder = ipc_dir() / "gripper"
     if not (folder / "prob01.pddl").is_file():
-        pytest.skip("IPC corpus not found")
+        pytest.skip(f"IPC corpus not found: no gripper/prob01.pddl under {ipc_dir()} (set AFFPDDL_IPC)")
     return load(folder / "domain.pddl", folder / "prob01.pddl")
 
 
