@@ -31,6 +31,14 @@ def _turned(q: tuple[float, float, float, float], angle: float) -> tuple[float, 
     return (c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w)
 
 
+def jitter(seed: int, k: int = 1) -> list[tuple[float, float, float]]:
+    """`k` perturbations (dx, dy, dyaw) drawn as `perturbed` draws them; seed 0: none."""
+    if seed == 0:
+        return [(0.0, 0.0, 0.0)] * k
+    rng = np.random.default_rng(seed)
+    return [(rng.uniform(-SHIFT, SHIFT), rng.uniform(-SHIFT, SHIFT), rng.uniform(-TURN, TURN)) for _ in range(k)]
+
+
 def perturbed(task: Task, seed: int, bodies: tuple[str, ...] | None = None) -> Task:
     """`task` with its scene's movable bodies (or only `bodies`) moved as the module says; seed 0: unchanged."""
     if seed == 0:

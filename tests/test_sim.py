@@ -26,6 +26,7 @@ from affpddl.semattach.robot import RobotModel, boxes_from_scene, pose_matrix  #
 from affpddl.sim.render import Box, Camera, GifRecorder, Label, Point, Segment, render_png  # noqa: E402
 from affpddl.sim.tree_svg import tree_png, tree_svg  # noqa: E402
 from affpddl.sim.world import SimWorld  # noqa: E402
+from perturbation import SEEDS, jitter  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # The gripper rolled 90° about its axis: the fingers vertical, the palm's 0.0815 m thickness across the channel.
@@ -180,9 +181,16 @@ def test_an_open_mesh_body_is_the_planners_repaired_surface(scene, tmp_path):
 
 
 # --------------------------------------------------------------------------------------------------- motion --
-def test_bare_gripper_pushes_a_block_and_nothing_else_moves(scene, model):
-    # A 0.12 m cube on the open table, pushed along +x by the fingertips at 0.10 m above the table.
-    block = sc.Body("block", sc.Box((0.12, 0.12, 0.12)), sc.Pose((0.78, 0.0, 0.81)), 0.3)
+def _yaw(angle: float) -> tuple[float, float, float, float]:
+    return (math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_bare_gripper_pushes_a_block_and_nothing_else_moves(scene, model, seed):
+    # A 0.12 m cube on the open table, pushed along +x by the fingertips at 0.10 m above the table; from the
+    # scene as written and with the cube moved by up to 1 mm and turned by up to 1° (tests/perturbation.py).
+    (dx, dy, turn), = jitter(seed)
+    block = sc.Body("block", sc.Box((0.12, 0.12, 0.12)), sc.Pose((0.78 + dx, dy, 0.81), _yaw(turn)), 0.3)
     with_block = dataclasses.replace(scene, bodies={**scene.bodies, "block": block})
     with SimWorld.from_scene(with_block) as sim:
         start = _pose_at(np.eye(3), (0.67, 0.0, 0.85))
@@ -192,7 +200,7 @@ def test_bare_gripper_pushes_a_block_and_nothing_else_moves(scene, model):
         before = sim.snapshot()
         assert not sim.contacts("fetch", "block")
         push = 0.12
-        gap = (0.78 - 0.06) - (0.67 + 0.031)  # block's back face - fingertips
+        gap = (0.78 + dx - 0.06) - (0.67 + 0.031)  # block's back face - fingertips
         assert sim.move_linear(model, q, _pose_at(np.eye(3), (0.67 + push, 0.0, 0.85)), n=20), sim.last_failure
         after = sim.snapshot()
         d = after["block"][:3, 3] - before["block"][:3, 3]
@@ -215,10 +223,20 @@ def test_move_arm_stops_when_the_arm_hits_the_table(sim, model):
     assert "blocked" in sim.last_failure
 
 
-def test_held_tool_follows_the_gripper_and_pushes_the_can(sim, model):
+@pytest.mark.parametrize("seed", SEEDS)
+def test_held_tool_follows_the_gripper_and_pushes_the_can(sim, model, seed):
+    """From the scene as written and with the can moved by up to 1 mm and turned by up to 1°, and the hand's
+    start moved by up to 1 mm (tests/perturbation.py): the tool stays in the grasp, nothing moves the can
+    before the tool touches it, and the can is pushed along the channel."""
+    (cx, cy, turn), (hx, hy, _) = jitter(seed, 2)
+    can = sim.body_pose("can").copy()
+    can[:3, :3] = pose_matrix((0, 0, 0), _yaw(turn))[:3, :3] @ can[:3, :3]
+    can[0, 3] += cx
+    can[1, 3] += cy
+    sim.set_body_pose("can", can)
     pitch = math.radians(8)  # tilted down a little: the tool meets the can low enough not to tip it
     R = np.array([[math.cos(pitch), 0, math.sin(pitch)], [0, 1, 0], [-math.sin(pitch), 0, math.cos(pitch)]]) @ ROLLED
-    start = _pose_at(R, (0.90, 0.0, 0.84))
+    start = _pose_at(R, (0.90 + hx, hy, 0.84))
     q = _reach(model, start)
     sim.set_arm(model.to_angles(q))
     # the screwdriver in the hand along the gripper's axis, the grasp 2 cm from the handle's end
@@ -240,7 +258,7 @@ def test_held_tool_follows_the_gripper_and_pushes_the_can(sim, model):
                                             float(np.linalg.norm(s.body_pose("can")[:3, 3] - can0)))
 
     sim.add_step_hook(watch)
-    goal = _pose_at(R, (1.07, 0.0, 0.84))
+    goal = _pose_at(R, (1.07 + hx, hy, 0.84))
     assert sim.move_linear(model, q, goal, n=20), sim.last_failure
     sim.remove_step_hook(watch)
     assert log["dev"] < 2e-3
