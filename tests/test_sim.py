@@ -391,3 +391,34 @@ def test_tree_svg_is_well_formed_and_byte_stable(tmp_path):
     assert cond_x[0] < cond_x[1]
     png = tree_png(tree, tmp_path / "tree.png")
     assert Image.open(tmp_path / "tree.png").size == png.size and png.size[0] > 200
+
+
+# ------------------------------------------------------------------------------------- large compounds --
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_compound_of_30_parts_is_simulated_whole(scene, seed):
+    """PyBullet keeps only 16 shapes of a shape array; a body of 30 parts is built as one multibody of fixed
+    links and keeps every part.  A bar of 30 boxes (0.60 m along x) is dropped onto the table with its far
+    part, the 30th, above a post: the far end comes to rest on the post, the near end on the table (with only
+    the first 16 parts simulated, the far half would not exist and the bar would lie flat).  From the scene
+    as written and with the bar moved by up to 1 mm and turned by up to 1°."""
+    import pybullet as pb
+
+    (dx, dy, turn), = jitter(seed)
+    parts = tuple(sc.Part(sc.Box((0.02, 0.04, 0.02)), sc.Pose((0.02 * i, 0.0, 0.0))) for i in range(30))
+    bar = sc.Body("bar", sc.Compound(parts), sc.Pose((0.50 + dx, 0.30 + dy, 0.815), _yaw(turn)), 0.3)
+    post = sc.Obstacle("post", sc.Box((0.04, 0.06, 0.05)), sc.Pose((1.08, 0.30, 0.775)))  # top at 0.80
+    world = dataclasses.replace(scene, bodies={"bar": bar}, obstacles={**scene.obstacles, "post": post})
+    with SimWorld.from_scene(world) as sim:
+        bid = sim.bodies["bar"]
+        links = sim.links_of("bar")
+        assert sum(len(pb.getCollisionShapeData(bid, link, physicsClientId=sim.client)) for link in links) == 30
+        assert sum(pb.getDynamicsInfo(bid, link, physicsClientId=sim.client)[0] for link in links) == pytest.approx(0.3)
+        np.testing.assert_allclose(sim.body_pose("bar"), _scene_pose(bar), atol=1e-6)
+        sim.settle(1.5)
+        T = sim.body_pose("bar")
+        far = (T @ np.array([0.58, 0.0, 0.0, 1.0]))[:3]
+        near = (T @ np.array([0.0, 0.0, 0.0, 1.0]))[:3]
+        assert sim.contacts("bar", "post"), "the far part does not touch the post"
+        assert far[2] == pytest.approx(0.80 + 0.01, abs=0.004), far  # on the post's top
+        assert near[2] == pytest.approx(0.75 + 0.01, abs=0.004), near  # on the table
+        assert {c.b for c in sim.contacts("bar")} <= {"post", "table"}

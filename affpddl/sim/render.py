@@ -70,8 +70,8 @@ def default_camera(sim: SimWorld, width: int = 640, height: int = 480, *,
     table's legs are not of interest), fit in the image."""
     c = sim.client
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-    ids = list(sim.obstacles.values()) + list(sim.bodies.values())
-    boxes = [pb.getAABB(i, -1, physicsClientId=c) for i in ids]
+    named = {**sim.obstacles, **sim.bodies}
+    boxes = [pb.getAABB(i, link, physicsClientId=c) for name, i in named.items() for link in sim.links_of(name)]
     if sim.robot is not None:
         n = pb.getNumJoints(sim.robot, physicsClientId=c)
         boxes += [pb.getAABB(sim.robot, j, physicsClientId=c) for j in range(-1, n)]
@@ -80,7 +80,8 @@ def default_camera(sim: SimWorld, width: int = 640, height: int = 480, *,
     if not np.all(np.isfinite(lo)):
         return Camera(width=width, height=height, fov=fov)
     if sim.bodies:
-        lowest = min(pb.getAABB(i, -1, physicsClientId=c)[0][2] for i in sim.bodies.values())
+        lowest = min(pb.getAABB(i, link, physicsClientId=c)[0][2] for name, i in sim.bodies.items()
+                     for link in sim.links_of(name))
         lo[2] = max(lo[2], lowest - 0.1)
     centre = (lo + hi) / 2
     d = np.asarray(direction, dtype=float)

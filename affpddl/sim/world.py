@@ -20,7 +20,12 @@ a light wood) when the scene gives none.  Its inertia is computed exactly from i
 cylinders, spheres, capsules analytically, meshes by trimesh) and given to PyBullet as principal moments about the
 centre of mass, in principal axes (`changeDynamics(localInertiaDiagonal=...)`): PyBullet's own estimate for a
 compound is that of its bounding box.  A compound is one multibody whose collision shape is the array of its parts
-(`createCollisionShapeArray`, each part at its local pose).  PyBullet keeps a body's position as that of its centre
+(`createCollisionShapeArray`, each part at its local pose).  PyBullet keeps at most `MAX_SHAPES` (16) shapes of
+an array and drops the rest without a word, so a body of more pieces (a pan of 24 wall boxes, a mesh split into
+many convex pieces) is built as one multibody of several links: the base holds the first 16 pieces, and every
+further 16 are a link fixed to the base (`JOINT_FIXED`, reduced coordinates: exactly rigid, no self-collision),
+every link's frame the body's own, each with its pieces' share of the mass and their inertia.  `links_of(name)`
+lists a body's link indices; contacts, grasps and pictures take all of them.  PyBullet keeps a body's position as that of its centre
 of mass; the offset (and the principal axes) are stored per body and `body_pose` returns the pose of the scene
 body's own frame, `set_body_pose` takes one.
 
@@ -120,6 +125,7 @@ DEFAULT_FRICTION = 0.5  # lateral friction coefficient of every shape (notes/sce
 DEFAULT_DENSITY = 500.0  # kg/m³ for a body without :mass
 ROBOT_DENSITY = 850.0  # kg/m³ for links without <inertial>: the Fetch arm (pan..gripper) gets 15 kg, as the real one
 ROLLING_FRICTION = 1e-3  # m: rolling resistance of bodies (Bullet lets a lying cylinder creep into a roll without it)
+MAX_SHAPES = 16  # shapes PyBullet keeps of one shape array (createCollisionShapeArray drops the rest, silently)
 MESH_MARGIN = 1e-4  # m: the collision margin of mesh shapes (PyBullet's default, ~1 mm, lifts them off a table)
 POSITION_GAIN = 0.3  # PyBullet motor kp (fraction of the position error corrected per step)
 VELOCITY_GAIN = 1.0  # kd: the interpolated velocity is fed forward in full
@@ -561,6 +567,7 @@ class SimWorld:
         self.obstacles: dict[str, int] = {}
         self.colours: dict[str, tuple[float, float, float, float]] = {}
         self._com: dict[int, np.ndarray] = {}  # body id -> pose of its inertial frame in the body's frame
+        self._links: dict[int, list[int]] = {}  # body id -> its link indices (-1: the base)
         self._names: dict[int, str] = {}
         self.robot: int | None = None
         self.robot_name: str | None = None
@@ -646,48 +653,83 @@ class SimWorld:
         pieces = _shape_pieces(shape, Path(base_dir) if base_dir is not None else None, self._tmp, static=static,
                                mesh_pieces=mesh_pieces)
         V, com, I = _mass_properties(pieces)
-        if static:
-            inertial = np.eye(4)
-            body_mass = 0.0
-        else:
+        rho = 0.0
+        if not static:
             body_mass = float(mass) if mass is not None else V * density
             rho = body_mass / V if V > 0 else density
-            moments, R = _principal(I * rho)
-            inertial = np.eye(4)
-            inertial[:3, :3], inertial[:3, 3] = R, com
+        # PyBullet keeps only MAX_SHAPES shapes of a shape array: more pieces are the links of one multibody, each
+        # of up to MAX_SHAPES pieces, fixed to the base (chunk 0), every link's frame the body's frame.
+        chunks = [pieces[i:i + MAX_SHAPES] for i in range(0, len(pieces), MAX_SHAPES)]
+        masses, inertials, moments = [], [], []
+        for chunk in chunks:
+            v, centre, inertia = _mass_properties(chunk)
+            T = np.eye(4)
+            if not static:
+                w, R = _principal(inertia * rho)
+                T[:3, :3], T[:3, 3] = R, centre
+                moments.append(w)
+            masses.append(0.0 if static else max(v * rho, 1e-6))
+            inertials.append(T)
         with quiet():
-            if len(pieces) == 1 and pieces[0].concave:
-                p = pieces[0]
-                pos, orn = _to_pb(p.pose)
-                col = pb.createCollisionShape(pb.GEOM_MESH, fileName=p.file, flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
-                                              collisionFramePosition=pos, collisionFrameOrientation=orn,
-                                              physicsClientId=c)
-            else:
-                kw = self._arrays(pieces, visual=False)
-                col = pb.createCollisionShapeArray(**kw, physicsClientId=c)
-            vis_pieces = [p for p in pieces if p.geom != pb.GEOM_MESH or p.visual_file]
-            vis_pieces = [replace(p, file=p.visual_file) if p.geom == pb.GEOM_MESH else p for p in vis_pieces]
-            kw = self._arrays(vis_pieces, visual=True)
-            vis = pb.createVisualShapeArray(**kw, physicsClientId=c)
+            cols = [self._collision(chunk) for chunk in chunks]
+            vis = [self._visual(chunk) for chunk in chunks]
             pos, orn = _to_pb(pose_matrix(pose.position, pose.orientation))
-            ipos, iorn = _to_pb(inertial)
-            bid = pb.createMultiBody(body_mass, col, vis, basePosition=pos, baseOrientation=orn,
+            ipos, iorn = _to_pb(inertials[0])
+            links = {}
+            if len(chunks) > 1:
+                frames = [_to_pb(T) for T in inertials[1:]]
+                links = dict(linkMasses=masses[1:], linkCollisionShapeIndices=cols[1:], linkVisualShapeIndices=vis[1:],
+                             linkPositions=[[0, 0, 0]] * (len(chunks) - 1),
+                             linkOrientations=[[0, 0, 0, 1]] * (len(chunks) - 1),
+                             linkInertialFramePositions=[f[0] for f in frames],
+                             linkInertialFrameOrientations=[f[1] for f in frames],
+                             linkParentIndices=[0] * (len(chunks) - 1),
+                             linkJointTypes=[pb.JOINT_FIXED] * (len(chunks) - 1),
+                             linkJointAxis=[[0, 0, 1]] * (len(chunks) - 1))
+            bid = pb.createMultiBody(masses[0], cols[0], vis[0], basePosition=pos, baseOrientation=orn,
                                      baseInertialFramePosition=ipos, baseInertialFrameOrientation=iorn,
-                                     physicsClientId=c)
+                                     physicsClientId=c, **links)
         if bid < 0:
             raise RuntimeError(f"PyBullet could not create {name}")
-        if not static:
-            pb.changeDynamics(bid, -1, localInertiaDiagonal=[float(v) for v in moments], physicsClientId=c)
-        if any(p.geom == pb.GEOM_MESH for p in pieces):  # PyBullet pads a mesh by 1 mm: it would float on it
-            pb.changeDynamics(bid, -1, collisionMargin=MESH_MARGIN, physicsClientId=c)
-        pb.changeDynamics(bid, -1, lateralFriction=self.friction, restitution=0.0,
-                          rollingFriction=0.0 if static else ROLLING_FRICTION, spinningFriction=0.0, physicsClientId=c)
-        pb.changeVisualShape(bid, -1, rgbaColor=list(colour), physicsClientId=c)
-        self._com[bid] = inertial
+        self._links[bid] = list(range(-1, len(chunks) - 1))
+        for link, chunk in zip(self._links[bid], chunks):
+            if not static:
+                pb.changeDynamics(bid, link, localInertiaDiagonal=[float(v) for v in moments[link + 1]],
+                                  physicsClientId=c)
+            if any(p.geom == pb.GEOM_MESH for p in chunk):  # PyBullet pads a mesh by 1 mm: it would float on it
+                pb.changeDynamics(bid, link, collisionMargin=MESH_MARGIN, physicsClientId=c)
+            pb.changeDynamics(bid, link, lateralFriction=self.friction, restitution=0.0,
+                              rollingFriction=0.0 if static else ROLLING_FRICTION, spinningFriction=0.0,
+                              physicsClientId=c)
+            pb.changeVisualShape(bid, link, rgbaColor=list(colour), physicsClientId=c)
+        self._com[bid] = inertials[0]
         self._names[bid] = name
         self.colours[name] = tuple(colour)
         (self.obstacles if static else self.bodies)[name] = bid
         return bid
+
+    def _collision(self, pieces: Sequence[_Piece]) -> int:
+        """One collision shape of at most MAX_SHAPES pieces (a single concave mesh as a triangle mesh)."""
+        c = self.client
+        if len(pieces) == 1 and pieces[0].concave:
+            p = pieces[0]
+            pos, orn = _to_pb(p.pose)
+            return pb.createCollisionShape(pb.GEOM_MESH, fileName=p.file, flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
+                                           collisionFramePosition=pos, collisionFrameOrientation=orn, physicsClientId=c)
+        return pb.createCollisionShapeArray(**self._arrays(pieces, visual=False), physicsClientId=c)
+
+    def _visual(self, pieces: Sequence[_Piece]) -> int:
+        """The visual shape of at most MAX_SHAPES pieces (a mesh's whole surface on its first piece), -1: none."""
+        vis = [replace(p, file=p.visual_file) if p.geom == pb.GEOM_MESH else p
+               for p in pieces if p.geom != pb.GEOM_MESH or p.visual_file]
+        if not vis:
+            return -1
+        return pb.createVisualShapeArray(**self._arrays(vis, visual=True), physicsClientId=self.client)
+
+    def links_of(self, name: str) -> list[int]:
+        """The PyBullet link indices of a body or obstacle: [-1] (the base), and one more link for every further
+        MAX_SHAPES pieces of a compound."""
+        return list(self._links[self._id(name)])
 
     @staticmethod
     def _arrays(pieces: Sequence[_Piece], visual: bool) -> dict:
@@ -1082,7 +1124,8 @@ class SimWorld:
         hand = self._hand_links()
         self._reenable = [(b, links) for b, links in self._reenable if b != bid]
         for link in hand:
-            pb.setCollisionFilterPair(self.robot, bid, link, -1, 0, physicsClientId=c)
+            for part in self._links[bid]:
+                pb.setCollisionFilterPair(self.robot, bid, link, part, 0, physicsClientId=c)
         self._attached = (body, cid, hand)
         self._reaching = None
 
@@ -1096,7 +1139,8 @@ class SimWorld:
         hand = self._hand_links()
         self._reenable = [(b, links) for b, links in self._reenable if b != bid]
         for link in hand:
-            pb.setCollisionFilterPair(self.robot, bid, link, -1, 0, physicsClientId=c)
+            for part in self._links[bid]:
+                pb.setCollisionFilterPair(self.robot, bid, link, part, 0, physicsClientId=c)
         self._reaching = (bid, hand)
 
     def withdraw(self) -> None:
@@ -1127,7 +1171,8 @@ class SimWorld:
                 keep.append((bid, links))
             else:
                 for link in links:
-                    pb.setCollisionFilterPair(self.robot, bid, link, -1, 1, physicsClientId=self.client)
+                    for part in self._links[bid]:
+                        pb.setCollisionFilterPair(self.robot, bid, link, part, 1, physicsClientId=self.client)
         self._reenable = keep
 
     def held(self) -> str | None:
