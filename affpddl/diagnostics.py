@@ -177,8 +177,14 @@ class DiagnosticError(Exception):
         super().__init__("\n".join(d.headline() for d in self.diagnostics))
 
 
-def did_you_mean(name: str, candidates: Iterable[str]) -> str:
-    """A '; did you mean X?' suffix for a misspelt name, or '' when nothing is close."""
+def closest(name: str, candidates: Iterable[str]) -> str | None:
+    """The candidate a misspelt name is closest to (case-insensitive), or None when nothing is close."""
     pool = {c.lower(): c for c in candidates}
     close = difflib.get_close_matches(name.lower(), list(pool), n=1, cutoff=0.6)
-    return f"; did you mean '{pool[close[0]]}'?" if close else ""
+    return pool[close[0]] if close else None
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    """A '; did you mean X?' suffix for a misspelt name, or '' when nothing is close."""
+    match = closest(name, candidates)
+    return f"; did you mean '{match}'?" if match else ""

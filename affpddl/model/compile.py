@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Iterable
 
-from affpddl.diagnostics import Diagnostics, Span, did_you_mean
+from affpddl.diagnostics import Diagnostics, Span, closest, did_you_mean
 from affpddl.grammar import ast
 from affpddl.model import model as m
 from affpddl.model import requirements as req
@@ -254,9 +254,20 @@ class DomainCompiler(_Compiler):
     def compile_types(self, entries: tuple[ast.TypedName, ...]) -> None:
         types = self.types.types
         declared_at: dict[str, ast.TypedName] = {}
+        # A supertype that is not declared is declared by its use, as PDDL has it (a subtype of object), unless
+        # it is a near miss of a declared type: then it is a misspelling, reported where it is written, and
+        # the declared type is taken in its place (so that nothing else reports it again).
+        declared = {e.name.key: e.name.text for e in entries} | {k: t.name for k, t in types.items()}
+        misspelt: dict[str, str] = {}
         for entry in entries:
             for parent in entry.types:
-                if parent.key not in types and parent.key not in (e.name.key for e in entries):
+                if parent.key in declared or parent.key in types or parent.key in misspelt:
+                    continue
+                match = closest(parent.text, [n for k, n in declared.items() if k != entry.name.key])
+                if match is not None:
+                    self.d.error(parent.span, f"undeclared type '{parent.text}'; did you mean '{match}'?")
+                    misspelt[parent.key] = match
+                else:
                     types[parent.key] = m.Type(parent.text, (m.OBJECT,), parent.span)
         for entry in entries:
             key = entry.name.key
@@ -264,7 +275,7 @@ class DomainCompiler(_Compiler):
                 if entry.types:
                     self.d.error(entry.name.span, "'object' is the root type and has no supertype")
                 continue
-            parents = tuple(p.text for p in entry.types) or (m.OBJECT,)
+            parents = tuple(dict.fromkeys(misspelt.get(p.key, p.text) for p in entry.types)) or (m.OBJECT,)
             if key in declared_at:
                 old = types[key]
                 if {p.lower() for p in parents} <= {p.lower() for p in old.parents}:
