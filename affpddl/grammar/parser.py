@@ -36,13 +36,35 @@ class _TooDeep(Exception):
         self.token = token
 
 
-class _Depth:
-    """The nesting depth of the parentheses read so far in the file being parsed."""
+class _Malformed(Exception):
+    """A number run into more digits, points or letters (`0.0.33`, `0.05m`): the token and the whole word."""
 
-    __slots__ = ("depth",)
+    def __init__(self, token: Token, word: str) -> None:
+        self.token = token
+        self.word = word
+
+
+_WORD_CHARS = frozenset("0123456789.+-_abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ")
+
+
+class _Depth:
+    """The nesting depth of the parentheses read so far in the file being parsed, and its text (to see what
+    follows a number)."""
+
+    __slots__ = ("depth", "text")
 
     def __init__(self) -> None:
         self.depth = 0
+        self.text = ""
+
+    def number(self, tok: Token) -> Token:
+        """A number must end where a word ends: `0.0.33` is not the numbers 0.0 and .33."""
+        end = tok.end_pos
+        if end < len(self.text) and (self.text[end] in ".0123456789_" or self.text[end].isalpha()):
+            while end < len(self.text) and self.text[end] in _WORD_CHARS:
+                end += 1
+            raise _Malformed(tok, self.text[tok.start_pos:end])
+        return tok
 
     def open(self, tok: Token) -> Token:
         self.depth += 1
@@ -101,7 +123,7 @@ def _get_parser() -> Lark:
     if _parser is None:
         grammar = resources.files("affpddl.grammar").joinpath("pddl.lark").read_text(encoding="utf-8")
         _parser = Lark(grammar, parser="lalr", lexer="contextual", transformer=_builder, start="start",
-                       lexer_callbacks={"LPAR": _depth.open, "RPAR": _depth.close})
+                       lexer_callbacks={"LPAR": _depth.open, "RPAR": _depth.close, "NUMBER": _depth.number})
     return _parser
 
 
@@ -112,10 +134,16 @@ def parse_source(source: Source, diagnostics: Diagnostics) -> ast.Domain | ast.P
         parser = _get_parser()
         _builder.reset(source, diagnostics)
         _depth.depth = 0
+        _depth.text = source.text
         try:
             return parser.parse(source.text)
         except UnexpectedInput as exc:
             diagnostics.extend([_describe_syntax_error(source, exc)])
+            raise DiagnosticError(diagnostics.sorted()) from None
+        except _Malformed as exc:
+            tok = exc.token
+            span = Span(source, tok.line, tok.column, tok.line, tok.column + len(exc.word))
+            diagnostics.error(span, f"malformed number '{exc.word}'")
             raise DiagnosticError(diagnostics.sorted()) from None
         except _TooDeep as exc:
             message = f"forms nested more than {MAX_DEPTH} deep: affpddl reads at most {MAX_DEPTH} levels of parentheses"
