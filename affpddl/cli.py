@@ -94,20 +94,35 @@ def main(debug: bool) -> None:
 @main.command()
 @click.argument("domain", type=click.Path(dir_okay=False))
 @click.argument("problem", type=click.Path(dir_okay=False), required=False)
+@click.option("--geometry", is_flag=True,
+              help="Also build the problem's scene and report every geometric fault, without planning.")
 @_command
-def check(domain: str, problem: str | None) -> None:
+def check(domain: str, problem: str | None, geometry: bool) -> None:
     """Parse and check DOMAIN (and PROBLEM against it).
 
     Prints a one-line summary, or every error found as FILE:LINE:COL: error:
     with the source line and a caret (exit code 2).  Warnings (a requirement
     used but not declared, say) are printed and do not fail the check.
 
+    With --geometry the scene is built as the planner builds it and every fault
+    is reported at its entry: bodies inside obstacles or floating above any
+    support, the robot's joints unknown or outside their limits, regions inside
+    walls, sizes that look like millimetres or inches in a metre scene.
+
     \b
     Example:
-      affpddl check domains/tooluse.pddl problems/push-screwdriver.pddl
+      affpddl check domains/tooluse.pddl problems/push-screwdriver.pddl --geometry
     """
     task = _load(domain, problem)
-    click.echo(summary(task))
+    if geometry:
+        if task.problem is None or task.problem.scene is None:
+            raise click.UsageError("--geometry needs a PROBLEM with a (:scene ...)")
+        from affpddl.semattach.scenecheck import scene_faults
+
+        faults = scene_faults(task.problem.scene, Path(problem).resolve().parent, task.problem.span)
+        if faults:
+            raise DiagnosticError(faults)
+    click.echo(summary(task) + ("; the scene's geometry is sound" if geometry else ""))
 
 
 def summary(task: Task) -> str:
@@ -337,8 +352,8 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
         click.echo(json.dumps(data, indent=2))
     else:
         click.echo(explain_text(result, getattr(getattr(backend, "builtin", None), "notes", [])), nl=False)
-    if not result.found:  # the reasoning is the answer to "why no plan?"; the exit code still says so
-        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+    if not result.found:  # the reasoning (its "No plan:" line, or the JSON's trace) says why, once; the exit code
+        click.echo("affpddl: no plan exists (the reason is the explanation's last step)", err=True)
         raise _Exit(exitcodes.NO_PLAN)
 
 
@@ -400,6 +415,7 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     from affpddl.sim.render import GifRecorder
     from affpddl.sim.world import SimWorld
 
+    _writable(gif_file, (".gif",), "the run", "'--gif'")
     task = _load(domain, problem)
     result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions,
                                  ignore_collisions=ignore_collisions)
@@ -425,6 +441,13 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     click.echo("success" if outcome.success else f"failure: {outcome.reason}")
     if not outcome.success:
         raise _Exit(exitcodes.NO_PLAN)
+
+
+def _writable(path: str | None, suffixes: tuple[str, ...], what: str, option: str) -> None:
+    """Refuse (exit 2, before any work) a file name whose extension is not one the command writes."""
+    if path is not None and not path.lower().endswith(suffixes):
+        raise click.BadParameter(f"{path!r}: cannot write {what} as {Path(path).suffix or 'a file without an extension'}"
+                                 f"; name it {' or '.join(suffixes)}", param_hint=option)
 
 
 def _floats(text: str | None, n: int, what: str):
@@ -458,6 +481,8 @@ def render(domain, problem, output, tree_file, eye, target, size, timeout, allow
     from affpddl.sim.overlays import planning_overlays
     from affpddl.sim.world import SimWorld
 
+    _writable(output, (".png",), "the scene picture", "'-o' / '--output'")
+    _writable(tree_file, (".svg", ".png"), "the tree picture", "'--tree'")
     width, height = (int(v) for v in _floats(size, 2, "--size"))
     eye_v, target_v = _floats(eye, 3, "--eye"), _floats(target, 3, "--target")
     task = _load(domain, problem)

@@ -570,13 +570,35 @@ class Expander:
         return False
 
     def failure_reason(self) -> str:
+        """Why the search found no tree: the last condition whose every alternative failed (the goal's, for a
+        search that ran out), with each alternative's reason: those rejected outright, and for each one tried,
+        the condition below it that could not be achieved, with that condition's own rejections."""
         expands = [t for t in self.trace if t.kind == "exhausted"]
         if not expands:
             return "every alternative was tried"
         last = expands[-1]
+        end = max(i for i, t in enumerate(self.trace) if t is last)
+        tried = [(i, t.chosen) for i, t in enumerate(self.trace[:end])
+                 if t.kind == "expand" and t.chosen and t.condition == last.condition]
         parts = [f"{last.condition} could not be achieved"]
         if last.unchangeable:
             parts.append("unchangeable: " + "; ".join(last.unchangeable))
+        reasons = []
+        for k, (start, chosen) in enumerate(tried):
+            stop = tried[k + 1][0] if k + 1 < len(tried) else end
+            below = [t for t in self.trace[start + 1:stop] if t.kind == "exhausted"]
+            if below:
+                sub = below[-1]
+                why = f"{sub.condition} could not be achieved"
+                if sub.rejected:
+                    why += " (" + "; ".join(sub.rejected) + ")"
+                elif sub.unchangeable:
+                    why += " (unchangeable: " + "; ".join(sub.unchangeable) + ")"
+                reasons.append(f"{chosen}: {why}")
+            else:
+                reasons.append(f"{chosen}: its tree was given up")
+        if reasons:
+            parts.append("tried: " + "; ".join(reasons))
         if last.rejected:
             parts.append("rejected: " + "; ".join(last.rejected))
         if not last.rejected and not last.changeable:
