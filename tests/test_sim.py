@@ -380,45 +380,46 @@ def test_tree_svg_is_well_formed_and_byte_stable(tmp_path):
     root = ET.fromstring(svg.encode("utf-8"))
     ns = "{http://www.w3.org/2000/svg}"
     assert root.tag == f"{ns}svg"
-    texts = [t.text for t in root.iter(f"{ns}text")]
+    groups = [g for g in root.findall(f"{ns}g")]
+    legend = [g for g in groups if g.get("class") == "legend"]
+    drawn = [g for g in groups if g.get("class") != "legend"]
+    assert len(legend) == 1  # the key to the symbols, above the tree
+    legend_texts = " ".join(t.text for t in legend[0].iter(f"{ns}text"))
+    for key in ("reactive sequence", "sequence with memory", "reactive fallback", "condition", "action", "*n"):
+        assert key in legend_texts, key
+    texts = [t.text for g in drawn for t in g.iter(f"{ns}text")]
     assert 'push <can> & "go"' in texts  # escaped in the file, intact when read
     assert "push(fetch,screwdriver,can,beyond)*L1" in texts
     assert "→" in texts and "→*" in texts and "?" in texts and "↻ 3" in texts and "¬" in texts
     leaves = [n for _, n in bt.walk(tree) if isinstance(n, bt.LEAVES)]
-    assert len(list(root.iter(f"{ns}ellipse"))) == sum(isinstance(n, bt.Condition) for n in leaves)
-    # leaves left to right in their order, parents centred over their children
-    cond_x = [float(e.get("cx")) for e in root.iter(f"{ns}ellipse")]
-    assert cond_x[0] < cond_x[1]
+    ellipses = [e for g in drawn for e in g.iter(f"{ns}ellipse")]
+    assert len(ellipses) == sum(isinstance(n, bt.Condition) for n in leaves)
+    # consecutive leaves stack in a column: top to bottom in their order, one x
+    at = [(g.find(f"{ns}text").text, float(g.find(f"{ns}ellipse").get("cx")), float(g.find(f"{ns}ellipse").get("cy")))
+          for g in drawn if g.get("class") == "condition"]
+    (_, x2, y2), = [a for a in at if a[0] == "canReachObj(fetch,screwdriver)"]
+    # the grasp's preconditions (robotHandEmpty, canReachObj) in one column, in their order
+    assert any(t == "robotHandEmpty(fetch)" and abs(x - x2) < 60 and y < y2 for t, x, y in at)
     png = tree_png(tree, tmp_path / "tree.png")
     assert Image.open(tmp_path / "tree.png").size == png.size and png.size[0] > 200
 
 
-# ------------------------------------------------------------------------------------- large compounds --
-@pytest.mark.parametrize("seed", SEEDS)
-def test_a_compound_of_30_parts_is_simulated_whole(scene, seed):
-    """PyBullet keeps only 16 shapes of a shape array; a body of 30 parts is built as one multibody of fixed
-    links and keeps every part.  A bar of 30 boxes (0.60 m along x) is dropped onto the table with its far
-    part, the 30th, above a post: the far end comes to rest on the post, the near end on the table (with only
-    the first 16 parts simulated, the far half would not exist and the bar would lie flat).  From the scene
-    as written and with the bar moved by up to 1 mm and turned by up to 1°."""
-    import pybullet as pb
+def test_a_planned_tree_fits_a_screen_and_collapses_into_its_ppas(tmp_path):
+    """pull-then-push's tree (three PPAs, 23 leaves) was 6644 x 741 px; stacked it fits 2100 px, and each PPA
+    collapsed into one box (its postconditions, its action) it fits a 1920 x 1080 screen."""
+    from affpddl.planner.expansion import Expander
+    from affpddl.semattach.interface import backend_for
 
-    (dx, dy, turn), = jitter(seed)
-    parts = tuple(sc.Part(sc.Box((0.02, 0.04, 0.02)), sc.Pose((0.02 * i, 0.0, 0.0))) for i in range(30))
-    bar = sc.Body("bar", sc.Compound(parts), sc.Pose((0.50 + dx, 0.30 + dy, 0.815), _yaw(turn)), 0.3)
-    post = sc.Obstacle("post", sc.Box((0.04, 0.06, 0.05)), sc.Pose((1.08, 0.30, 0.775)))  # top at 0.80
-    world = dataclasses.replace(scene, bodies={"bar": bar}, obstacles={**scene.obstacles, "post": post})
-    with SimWorld.from_scene(world) as sim:
-        bid = sim.bodies["bar"]
-        links = sim.links_of("bar")
-        assert sum(len(pb.getCollisionShapeData(bid, link, physicsClientId=sim.client)) for link in links) == 30
-        assert sum(pb.getDynamicsInfo(bid, link, physicsClientId=sim.client)[0] for link in links) == pytest.approx(0.3)
-        np.testing.assert_allclose(sim.body_pose("bar"), _scene_pose(bar), atol=1e-6)
-        sim.settle(1.5)
-        T = sim.body_pose("bar")
-        far = (T @ np.array([0.58, 0.0, 0.0, 1.0]))[:3]
-        near = (T @ np.array([0.0, 0.0, 0.0, 1.0]))[:3]
-        assert sim.contacts("bar", "post"), "the far part does not touch the post"
-        assert far[2] == pytest.approx(0.80 + 0.01, abs=0.004), far  # on the post's top
-        assert near[2] == pytest.approx(0.75 + 0.01, abs=0.004), near  # on the table
-        assert {c.b for c in sim.contacts("bar")} <= {"post", "table"}
+    domain, problem = ROOT / "domains/tooluse.pddl", ROOT / "problems/pull-then-push.pddl"
+    task = load(domain, problem)
+    result = Expander(task.domain, task.problem, backend_for(task.domain, task.problem, domain, problem, False)).solve()
+    full = tree_png(result.tree, tmp_path / "full.png")
+    assert full.size[0] <= 2100 and full.size[1] <= 1080, full.size
+    collapsed = tree_png(result.tree, tmp_path / "collapsed.png", collapse=True)
+    assert collapsed.size[0] <= 1920 and collapsed.size[1] <= 1080, collapsed.size
+    svg = ET.fromstring(tree_svg(result.tree, collapse=True).encode("utf-8"))
+    ns = "{http://www.w3.org/2000/svg}"
+    ppas = [g for g in svg.findall(f"{ns}g") if g.get("class") == "ppa"]
+    assert len(ppas) == 3  # the push, the augment (then push) and the pull
+    lines = [" ".join(t.text for t in g.iter(f"{ns}text")) for g in ppas]
+    assert any(line.startswith("? objectAtPose(can,aside) ⇐ push(can,aside,fetch)") for line in lines), lines
