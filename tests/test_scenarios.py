@@ -22,6 +22,7 @@ from affpddl.cli import main
 from affpddl.frontend import load
 from affpddl.planner.expansion import Expander
 from affpddl.semattach.interface import backend_for
+from perturbation import SEEDS, perturbed
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"
@@ -38,10 +39,20 @@ PLANNED = {
 }
 
 
+# Bodies a perturbed start keeps where the scene has them.  Known defect: in the push scenes, the can moved
+# 1 mm across the channel (y = ±0.001) leaves the planner without a plan (the held tool's canReachObj fails
+# though the tool is accepted and its grasp reachable); test_a_push_survives_the_can_moved_1mm_across_the_channel
+# shows it and fails loudly (strict xfail) once it is fixed, when these exceptions must go.
+KEPT = {"push-screwdriver": ("can",), "push-book": ("can",)}
+
+
 @functools.lru_cache(maxsize=None)
-def planned(name: str):
+def planned(name: str, seed: int = 0):
+    """The scenario's task (its start perturbed by `seed`: tests/perturbation.py, but for the bodies KEPT),
+    geometric backend and plan."""
     problem = ROOT / "problems" / f"{name}.pddl"
     task = load(DOMAIN, problem)
+    task = perturbed(task, seed, tuple(b for b in task.problem.scene.bodies if b not in KEPT.get(name, ())))
     backend = backend_for(task.domain, task.problem, DOMAIN, problem, False)
     result = Expander(task.domain, task.problem, backend).solve()
     return task, backend.builtin, result
@@ -146,44 +157,31 @@ def test_push_screwdriver_succeeds_in_simulation(tmp_path):
     assert gif.stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("name", ["pull-skillet", "pull-umbrella"])
-def test_the_pulls_succeed_in_simulation(name):
-    """The planned tree run against PyBullet: the tool taken as planned (the open hand does not shove it), its
-    hook brought behind the can without the tool meeting the robot's own body (the umbrella's shaft swung
-    aside of the torso), and the can pulled into the region, read off the simulated world."""
-    from affpddl.sim.execute import Executor
-    from affpddl.sim.world import SimWorld
-
-    task, _, result = planned(name)
-    problem = ROOT / "problems" / f"{name}.pddl"
-    backend = backend_for(task.domain, task.problem, DOMAIN, problem, False).builtin
-    with SimWorld.from_scene(task.problem.scene, problem.parent) as sim:
-        outcome = Executor(task.domain, task.problem, backend, sim).execute(replans=0, first=result)
-        can = sim.body_pose("can")
-    assert outcome.success, outcome.reason
-    assert [r.executed for r in outcome.runs] == [["augment", "pull"]]
-    near = task.problem.scene.regions["near"]
-    assert all(abs(can[k, 3] - near.pose.position[k]) <= near.shape.size[k] / 2 for k in (0, 1))
-    assert abs(can[2, 3] - task.problem.scene.bodies["can"].pose.position[2]) < 0.01  # upright, on the table
-
-
 # scenario -> the actions its planned tree executes in simulation, in order (all on the first tree)
 SIMULATED = {
+    "pull-skillet": ["augment", "pull"],  # the pan beside the handle hooks the can
+    "pull-umbrella": ["augment", "pull"],  # the crook, the shaft swung aside of the torso
     "pull-then-push": ["augment", "pull", "push"],  # the claw pulls the can out, the head's back pushes it aside
     "pick-hammer": ["augment", "pull", "drop", "pick-up"],  # pulled within reach, the hammer put back, the can taken
     "push-book": ["augment", "push"],
+    "push-screwdriver": ["augment", "push"],
 }
 
 
+@pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("name", sorted(SIMULATED))
-def test_the_later_scenarios_succeed_in_simulation(name):
-    """The planned tree run against PyBullet without re-planning: the tool kept in the model as it is held when
-    the can moves (the hammer's claw and the back of its head are one grasp), the pull stroke long enough to
-    bring the can within the sampled pose's 0.01 m, and the goal read off the simulated world."""
+def test_the_scenarios_succeed_in_simulation(name, seed):
+    """The planned tree run against PyBullet without re-planning, from the scene as written and from starts
+    perturbed by up to 1 mm / 1° (planned again there): the tool taken as planned (the open hand does not
+    shove it), kept in the model as it is held when the can moves (the hammer's claw and the back of its head
+    are one grasp), its hook brought behind the can without the tool meeting the robot's own body, the pull
+    stroke long enough to bring the can within the sampled pose's 0.01 m, and the goal read off the simulated
+    world.  Only outcomes are asserted: the actions run, the goal, where the can ends up."""
     from affpddl.sim.execute import Executor
     from affpddl.sim.world import SimWorld
 
-    task, backend, result = planned(name)  # the planning backend: it holds the poses the plan sampled
+    task, backend, result = planned(name, seed)  # the planning backend: it holds the poses the plan sampled
+    assert result.found, result.reason
     problem = ROOT / "problems" / f"{name}.pddl"
     with SimWorld.from_scene(task.problem.scene, problem.parent) as sim:
         outcome = Executor(task.domain, task.problem, backend, sim).execute(replans=0, first=result)
@@ -199,6 +197,25 @@ def test_the_later_scenarios_succeed_in_simulation(name):
         assert held == result.plan[0][1][1]  # the tool Augment took is still in the hand
         assert all(abs(can[k, 3] - region.pose.position[k]) <= region.shape.size[k] / 2 for k in (0, 1))
         assert abs(can[2, 3] - rest) < 0.01
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: the can 1 mm off the channel's axis leaves no plan")
+@pytest.mark.parametrize("dy", [0.001, -0.001])
+def test_a_push_survives_the_can_moved_1mm_across_the_channel(dy):
+    """The can (Ø0.066 m in the 0.10 m channel) 1 mm off its axis: nothing about the push should change."""
+    import dataclasses
+
+    problem = ROOT / "problems" / "push-screwdriver.pddl"
+    task = load(DOMAIN, problem)
+    scene = task.problem.scene
+    can = scene.bodies["can"]
+    x, y, z = can.pose.position
+    moved = dataclasses.replace(can, pose=dataclasses.replace(can.pose, position=(x, y + dy, z)))
+    scene = dataclasses.replace(scene, bodies={**scene.bodies, "can": moved})
+    problem_model = dataclasses.replace(task.problem, scene=scene)
+    backend = backend_for(task.domain, problem_model, DOMAIN, problem, False)
+    result = Expander(task.domain, problem_model, backend).solve()
+    assert result.found, result.reason
 
 
 def test_render_draws_the_prototype_and_the_chosen_tool(tmp_path):
