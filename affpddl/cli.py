@@ -390,6 +390,7 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--tree", "tree_file", type=click.Path(dir_okay=False), help="Also write the tree that is run (BT.CPP XML).")
 @click.option("--gif", "gif_file", type=click.Path(dir_okay=False), help="Record the run as an animated GIF.")
+@click.option("--gif-size", default="320,240", show_default=True, help="The GIF's width,height in pixels.")
 @click.option("--replans", type=click.IntRange(min=0), default=2, show_default=True,
               help="Re-plan from the observed state at most this many times when the tree fails.")
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, each time (exit 3).")
@@ -399,7 +400,7 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
               help="Diagnostic: plan and move as if a held tool had no collision geometry (the arm still avoids "
                    "obstacles); physics alone decides whether the tool passes.")
 @_command
-def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansions, allow_code,
+def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, max_expansions, allow_code,
              ignore_collisions) -> None:
     """Plan, then run the tree in BehaviorTree.CPP with its leaves acting in a PyBullet world of the scene.
 
@@ -416,6 +417,9 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     from affpddl.sim.world import SimWorld
 
     _writable(gif_file, (".gif",), "the run", "'--gif'")
+    gif_w, gif_h = (int(v) for v in _floats(gif_size, 2, "--gif-size"))
+    if gif_w < 16 or gif_h < 16 or gif_w * gif_h > 4_000_000:
+        raise click.BadParameter(f"{gif_size!r}: a GIF of 16 x 16 to 4 megapixels", param_hint="'--gif-size'")
     task = _load(domain, problem)
     result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions,
                                  ignore_collisions=ignore_collisions)
@@ -423,8 +427,15 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
         _write(to_xml(result.tree), tree_file)
         click.echo(f"wrote {tree_file}", err=True)
     with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
-        executor = Executor(task.domain, task.problem, backend, sim, timeout=timeout)
-        recorder = GifRecorder(sim, gif_file) if gif_file else None
+        recorder = None
+        if gif_file:  # framed on the task (the goal's objects and regions, the tools), the running action below
+            from affpddl.sim.overlays import task_focus, task_regions
+            from affpddl.sim.render import task_camera
+
+            camera = task_camera(sim, task_focus(task.problem, task.domain, result), gif_w, gif_h,
+                                 regions=task_regions(backend, task.problem))
+            recorder = GifRecorder(sim, gif_file, camera=camera, width=gif_w, height=gif_h, robot_alpha=0.5)
+        executor = _captioned(Executor, recorder)(task.domain, task.problem, backend, sim, timeout=timeout)
         try:
             outcome = executor.execute(replans=replans, first=result)
         finally:
@@ -441,6 +452,23 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     click.echo("success" if outcome.success else f"failure: {outcome.reason}")
     if not outcome.success:
         raise _Exit(exitcodes.NO_PLAN)
+
+
+def _captioned(executor_class, recorder):
+    """The executor class whose actions, while they run, are the GIF's caption."""
+    if recorder is None:
+        return executor_class
+    from affpddl.bt.model import label
+
+    class Captioned(executor_class):
+        def run_action(self, leaf, state, following):
+            recorder.caption = f"running: {label(leaf)}"
+            try:
+                return super().run_action(leaf, state, following)
+            finally:
+                recorder.caption = ""
+
+    return Captioned
 
 
 def _writable(path: str | None, suffixes: tuple[str, ...], what: str, option: str) -> None:
@@ -472,13 +500,24 @@ def _floats(text: str | None, n: int, what: str):
 @click.option("--size", default="800,600", show_default=True, help="Image width,height in pixels.")
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@click.option("--inset", is_flag=True, help="Add a panel on the right (the picture gets wider): a top-down view of "
+                                            "the task region with a scale bar, and the colours' key.")
+@click.option("--whole", is_flag=True, help="Frame the whole scene and the robot, not only the task region.")
+@click.option("--opaque-robot", is_flag=True, help="Draw the robot opaque (by default it is translucent).")
+@click.option("--tree-collapse", is_flag=True, help="In the tree picture, draw each PPA as one box.")
 @_command
-def render(domain, problem, output, tree_file, eye, target, size, timeout, allow_code) -> None:
+def render(domain, problem, output, tree_file, eye, target, size, timeout, allow_code, inset, whole, opaque_robot,
+           tree_collapse) -> None:
     """Plan, and draw the scene: the tool prototype (its length and width from Algorithm 1) at the hardest
-    target, the chosen tool's contact region (red) and grasp point (green), the goal regions (blue)."""
-    from affpddl.sim.render import Camera, default_camera, render_png
+    target, the chosen tool's contact region (red) and grasp point (green), the goal regions (blue), the plan
+    (or why there is none) in the caption.
+
+    The camera frames the task (the goal's objects and regions, the chosen tools, the obstacles around them;
+    --whole: everything), the robot is drawn translucent so that it hides nothing.  Without a plan the scene
+    is still drawn, the reason in the caption, and the exit code is 1 (no tree is drawn)."""
+    from affpddl.sim.overlays import KEY, plan_caption, planning_overlays, task_focus, task_regions
+    from affpddl.sim.render import Camera, default_camera, render_png, task_camera, with_inset
     from affpddl.sim.tree_svg import tree_png, tree_svg
-    from affpddl.sim.overlays import planning_overlays
     from affpddl.sim.world import SimWorld
 
     _writable(output, (".png",), "the scene picture", "'-o' / '--output'")
@@ -486,18 +525,35 @@ def render(domain, problem, output, tree_file, eye, target, size, timeout, allow
     width, height = (int(v) for v in _floats(size, 2, "--size"))
     eye_v, target_v = _floats(eye, 3, "--eye"), _floats(target, 3, "--target")
     task = _load(domain, problem)
-    result, backend = _geometric(task, domain, problem, allow_code, timeout, None)
+    if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
+        raise DiagnosticError([Diagnostic.at_file(
+            domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
+    result, backend = _semantic(task, domain, problem, allow_code, timeout, None, explain=True)
+    backend = backend.builtin
+    focus, regions = task_focus(task.problem, task.domain, result), task_regions(backend, task.problem)
     with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
-        camera = default_camera(sim, width, height)
+        camera = default_camera(sim, width, height) if whole else task_camera(sim, focus, width, height,
+                                                                              regions=regions)
         if eye_v or target_v:
             camera = Camera(eye_v or camera.eye, target_v or camera.target, camera.up, width, height, camera.fov)
-        render_png(sim, output, camera, planning_overlays(backend, result, task.domain))
+        image = render_png(sim, output, camera, planning_overlays(backend, result if result.found else None,
+                                                                  task.domain),
+                           robot_alpha=1.0 if opaque_robot else 0.35, caption=plan_caption(task.problem, result))
+        if inset:
+            from affpddl.sim.render import bounding_boxes
+
+            image = with_inset(sim, image, bounding_boxes(sim, focus) + list(regions), key=KEY,
+                               robot_alpha=1.0 if opaque_robot else 0.35)
+            image.save(output, format="PNG")
     click.echo(f"wrote {output}", err=True)
+    if not result.found:
+        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN)
     if tree_file:
         if tree_file.lower().endswith(".png"):
-            tree_png(result.tree, tree_file)
+            tree_png(result.tree, tree_file, collapse=tree_collapse)
         else:
-            _write(tree_svg(result.tree), tree_file)
+            _write(tree_svg(result.tree, collapse=tree_collapse), tree_file)
         click.echo(f"wrote {tree_file}", err=True)
 
 

@@ -149,12 +149,19 @@ def test_push_screwdriver_succeeds_in_simulation(tmp_path):
     gif = tmp_path / "run.gif"
     tree = tmp_path / "tree.xml"
     result = CliRunner().invoke(main, ["simulate", str(DOMAIN), str(ROOT / "problems" / "push-screwdriver.pddl"),
-                                       "--tree", str(tree), "--gif", str(gif)])
+                                       "--tree", str(tree), "--gif", str(gif), "--gif-size", "240,180"])
     assert result.exit_code == 0, result.output
     assert "goal (objectAtPose can beyond): holds" in result.output
     assert "executed: augment, push" in result.output
     assert tree.read_text() == (GOLDEN / "push-screwdriver.xml").read_text()
     assert gif.stat().st_size > 10_000
+    from PIL import Image, ImageSequence
+
+    frames = [np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(Image.open(gif))]
+    assert frames[0].shape == (180, 240, 3)  # --gif-size
+    # the running action is captioned along the bottom (dark text on a light band) in some frames, not all
+    captioned = [(f[-18:].min(axis=2) < 80).sum() > 30 for f in frames]
+    assert any(captioned) and not all(captioned)
 
 
 # scenario -> the actions its planned tree executes in simulation, in order (all on the first tree)

@@ -5,7 +5,11 @@
   its added length Δl ending at its hardest target, labelled with Δl and the
   maximum width (orange);
 - each tool the plan picks up as a tool: its contact point (red) and grasp
-  point (green) where the tool lies, labelled.
+  point (green) where the tool lies, labelled (a grasp that serves several
+  uses once, with every use).
+
+`task_focus` and `task_regions` say what a picture of the task frames,
+`plan_caption` what it says under it.
 """
 
 from __future__ import annotations
@@ -16,6 +20,11 @@ from affpddl.planner.state import substitute
 from affpddl.sim.render import Box, Label, Point, Segment
 
 BLUE, ORANGE, RED, GREEN = (40, 110, 230), (240, 140, 20), (220, 30, 30), (20, 170, 60)
+
+
+KEY = ((BLUE, "a goal region"), (ORANGE, "the tool prototype (Algorithm 1): its added length Δl ending at the hardest "
+        "target, and the largest width that passes"), (RED, "the chosen tool's contact, where it lies"),
+       (GREEN, "the chosen tool's grasp, where it lies"))
 
 
 def _region_box(region) -> Box:
@@ -60,12 +69,47 @@ def planning_overlays(backend, result, domain) -> list:
         if held is None:
             continue
         pose = backend.base_poses[tool]
+        grasps: dict[tuple, list[str]] = {}  # one grasp serving several uses is one point, one label
+        contacts: dict[tuple, list[str]] = {}
         for mode, grasp in held.grasps.items():
-            grasp_w = pose @ np.append(np.asarray(grasp.grasp_point, dtype=float), 1.0)
-            contact_w = pose @ np.append(np.asarray(grasp.use.point, dtype=float), 1.0)
-            items.append(Point(grasp_w[:3], GREEN, 6))
-            items.append(Label(grasp_w[:3], f"{tool}: grasp ({mode})", GREEN))
-            items.append(Point(contact_w[:3], RED, 6))
-            items.append(Label(contact_w[:3], f"contact: {grasp.use.contact}", RED))
+            grasp_w = (pose @ np.append(np.asarray(grasp.grasp_point, dtype=float), 1.0))[:3]
+            contact_w = (pose @ np.append(np.asarray(grasp.use.point, dtype=float), 1.0))[:3]
+            grasps.setdefault(tuple(np.round(grasp_w, 4)), []).append(mode)
+            contacts.setdefault(tuple(np.round(contact_w, 4)), []).append(f"{grasp.use.contact} ({mode})")
+        for point, modes in grasps.items():
+            items.append(Point(point, GREEN, 6))
+            items.append(Label(point, f"{tool}: grasp ({', '.join(modes)})", GREEN))
+        for point, uses in contacts.items():
+            items.append(Point(point, RED, 6))
+            items.append(Label(point, f"contact: {', '.join(uses)}", RED))
     return items
 
+
+def task_focus(problem, domain, result) -> list[str]:
+    """What a picture of the task frames: the scene bodies the goal names and the tools the plan takes up."""
+    from affpddl.model import model as m
+
+    scene = problem.scene
+    named = [a for atom in m.atoms_of(problem.goal) for a in atom.args if a in scene.bodies]
+    tools = chosen_tools(domain, result.plan) if result is not None and result.found else []
+    return list(dict.fromkeys(named + tools))
+
+
+def task_regions(backend, problem) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The bounding boxes (lo, hi) of the regions the goal names (every region when it names none)."""
+    from affpddl.model import model as m
+
+    names = [a for atom in m.atoms_of(problem.goal) for a in atom.args if a in backend.world.regions]
+    out = []
+    for name in names or list(backend.world.regions):
+        V = np.asarray(backend.world.regions[name].mesh.vertices)
+        out.append((V.min(axis=0), V.max(axis=0)))
+    return out
+
+
+def plan_caption(problem, result) -> str:
+    """The picture's caption: the problem and its plan, or why there is none."""
+    if result is None or not result.found:
+        return f"{problem.name}: no plan: {result.reason if result is not None else 'not planned'}"
+    steps = " → ".join(f"{name}({', '.join(args)})" for name, args in result.plan)
+    return f"{problem.name}: {steps}"

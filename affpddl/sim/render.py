@@ -63,33 +63,68 @@ class Camera:
         return np.c_[u, v, w]
 
 
+def bounding_boxes(sim: SimWorld, names) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The world bounding boxes of every link of the named bodies and obstacles."""
+    named = {**sim.obstacles, **sim.bodies}
+    return [tuple(np.asarray(v, dtype=float) for v in pb.getAABB(named[n], link, physicsClientId=sim.client))
+            for n in names if n in named for link in sim.links_of(n)]
+
+
 def default_camera(sim: SimWorld, width: int = 640, height: int = 480, *,
                    direction: Sequence[float] = (0.85, 0.75, 1.0), fov: float = 40.0) -> Camera:
     """A camera from the front-left above (the robot faces +x; its left is +y; elevation ≈ 42°) that frames the
     robot, the obstacles and the bodies: the corners of their bounding boxes, cut 0.1 m below the lowest body (a
     table's legs are not of interest), fit in the image."""
     c = sim.client
-    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-    named = {**sim.obstacles, **sim.bodies}
-    boxes = [pb.getAABB(i, link, physicsClientId=c) for name, i in named.items() for link in sim.links_of(name)]
+    boxes = bounding_boxes(sim, [*sim.obstacles, *sim.bodies])
     if sim.robot is not None:
         n = pb.getNumJoints(sim.robot, physicsClientId=c)
-        boxes += [pb.getAABB(sim.robot, j, physicsClientId=c) for j in range(-1, n)]
-    for a, b in boxes:
-        lo, hi = np.minimum(lo, a), np.maximum(hi, b)
-    if not np.all(np.isfinite(lo)):
+        boxes += [tuple(np.asarray(v) for v in pb.getAABB(sim.robot, j, physicsClientId=c)) for j in range(-1, n)]
+    if not boxes:
         return Camera(width=width, height=height, fov=fov)
+    floor = None
     if sim.bodies:
-        lowest = min(pb.getAABB(i, link, physicsClientId=c)[0][2] for name, i in sim.bodies.items()
-                     for link in sim.links_of(name))
-        lo[2] = max(lo[2], lowest - 0.1)
+        floor = min(a[2] for a, _ in bounding_boxes(sim, sim.bodies)) - 0.1
+    return fit_camera(boxes, width, height, direction=direction, fov=fov, floor=floor)
+
+
+def task_camera(sim: SimWorld, focus: Sequence[str], width: int = 640, height: int = 480, *,
+                direction: Sequence[float] = (0.85, 0.75, 1.0), fov: float = 40.0, reach: float = 0.15,
+                regions: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> Camera:
+    """A camera framed on the task: the bounding boxes of the `focus` bodies (the goal's objects, the tools)
+    and of `regions` (lo, hi corners), with every obstacle whose box comes within `reach` of theirs (a
+    barrier, a channel's walls) -- but not one larger than 0.8 m (a table: only its top under the task,
+    which the framing includes down to 0.05 m below the lowest focus body).  The robot is not framed."""
+    boxes = bounding_boxes(sim, focus) + [(np.asarray(lo, float), np.asarray(hi, float)) for lo, hi in regions]
+    if not boxes:
+        return default_camera(sim, width, height, direction=direction, fov=fov)
+    lo = np.min([b[0] for b in boxes], axis=0) - reach
+    hi = np.max([b[1] for b in boxes], axis=0) + reach
+    for name in sim.obstacles:
+        for a, b in bounding_boxes(sim, [name]):
+            if np.all(b >= lo) and np.all(a <= hi) and np.max(b - a) <= 0.8:
+                boxes.append((a, b))
+    floor = min(a[2] for a, _ in boxes) - 0.05
+    return fit_camera(boxes, width, height, direction=direction, fov=fov, floor=floor)
+
+
+def fit_camera(boxes: Sequence[tuple[np.ndarray, np.ndarray]], width: int, height: int, *,
+               direction: Sequence[float] = (0.85, 0.75, 1.0), fov: float = 40.0, floor: float | None = None,
+               margin: float = 0.05, up: Sequence[float] = (0.0, 0.0, 1.0)) -> Camera:
+    """The camera looking along -`direction` at which the corners of `boxes` (cut at z = `floor`) fill the
+    image within a `margin` (a fraction of its size) and are centred in it."""
+    lo = np.min([np.asarray(a, float) for a, _ in boxes], axis=0)
+    hi = np.max([np.asarray(b, float) for _, b in boxes], axis=0)
+    if floor is not None:
+        lo[2] = max(lo[2], floor)
     centre = (lo + hi) / 2
     d = np.asarray(direction, dtype=float)
     d /= np.linalg.norm(d)
-    cam = Camera((0.0, 0.0, 0.0), tuple(float(v) for v in centre), width=width, height=height, fov=fov)
+    cam = Camera((0.0, 0.0, 0.0), tuple(float(v) for v in centre), tuple(float(v) for v in up), width=width,
+                 height=height, fov=fov)
     corners = np.array([[x, y, max(z, lo[2])] for a, b in boxes for x in (a[0], b[0]) for y in (a[1], b[1])
                         for z in (a[2], b[2])])
-    # The distance at which every corner of every bounding box is inside the image with a 5 % margin
+    # The distance at which every corner of every bounding box is inside the image with the margin
     # (bisection), then the camera shifted sideways so that the corners' picture is centred; three rounds.
     target = centre.copy()
     for _ in range(3):
@@ -98,8 +133,9 @@ def default_camera(sim: SimWorld, width: int = 640, height: int = 480, *,
             mid = (near + far) / 2
             test = replace(cam, eye=tuple(float(v) for v in target + d * mid), target=tuple(float(v) for v in target))
             uvw = test.project(corners)
-            inside = np.all(uvw[:, 2] > 0) and np.all((uvw[:, 0] >= 0.05 * width) & (uvw[:, 0] <= 0.95 * width)
-                                                       & (uvw[:, 1] >= 0.05 * height) & (uvw[:, 1] <= 0.95 * height))
+            inside = np.all(uvw[:, 2] > 0) and np.all(
+                (uvw[:, 0] >= margin * width) & (uvw[:, 0] <= (1 - margin) * width)
+                & (uvw[:, 1] >= margin * height) & (uvw[:, 1] <= (1 - margin) * height))
             near, far = (near, mid) if inside else (mid, far)
         cam = replace(cam, eye=tuple(float(v) for v in target + d * far), target=tuple(float(v) for v in target))
         uvw = cam.project(corners)
@@ -108,9 +144,9 @@ def default_camera(sim: SimWorld, width: int = 640, height: int = 480, *,
         forward = -d
         right = np.cross(forward, np.asarray(cam.up, dtype=float))
         right /= np.linalg.norm(right)
-        up = np.cross(right, forward)
+        upv = np.cross(right, forward)
         scale = 2 * far * math.tan(math.radians(fov) / 2) / height  # metres per pixel at the target
-        target = target + right * du * scale - up * dv * scale
+        target = target + right * du * scale - upv * dv * scale
     return cam
 
 
@@ -195,8 +231,10 @@ def _box_edges(pose, size) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def draw_overlays(image: Image.Image, camera: Camera, overlays: Sequence[Overlay]) -> Image.Image:
-    """Draw the overlays on the image (in place) with the camera's projection."""
+    """Draw the overlays on the image (in place) with the camera's projection.  Labels are drawn last, each
+    where it overlaps no label drawn before it (`_place_labels`)."""
     draw = ImageDraw.Draw(image)
+    labels: list[Label] = []
 
     def seg(a, b, colour, width):
         (ua, va, wa), (ub, vb, wb) = camera.project([a, b])
@@ -216,38 +254,127 @@ def draw_overlays(image: Image.Image, camera: Camera, overlays: Sequence[Overlay
                 r = max(1, int(o.radius))
                 draw.ellipse([u - r, v - r, u + r, v + r], fill=_colour(o.colour))
         elif isinstance(o, Label):
-            u, v, w = camera.project([o.p])[0]
-            if w > 0:
-                x, y = u + o.offset[0], v + o.offset[1] - o.size
-                font = _font(o.size)
-                # a light halo keeps the text readable on any background
-                draw.text((x, y), o.text, fill=_colour(o.colour), font=font, stroke_width=2,
-                          stroke_fill=(255, 255, 255))
+            labels.append(o)
         else:
             raise TypeError(f"not an overlay: {o!r}")
+    _place_labels(draw, image.size, camera, labels)
     return image
 
 
+def _place_labels(draw: ImageDraw.ImageDraw, size: tuple[int, int], camera: Camera, labels: Sequence[Label]
+                  ) -> list[tuple[float, float, float, float]]:
+    """Each label at its offset from its point, or, where that would overlap a label already placed (or leave
+    the image), at the first of a ring of other places around the point that does not, joined to its point by
+    a thin line; labels with the same text at the same point are drawn once.  Returns the boxes taken (left,
+    top, right, bottom), in the order drawn."""
+    taken: list[tuple[float, float, float, float]] = []
+    seen = set()
+    for o in labels:
+        u, v, w = camera.project([o.p])[0]
+        if w <= 0 or (o.text, round(u), round(v)) in seen:
+            continue
+        seen.add((o.text, round(u), round(v)))
+        font = _font(o.size)
+        tw, th = draw.textlength(o.text, font=font), o.size + 4
+        dx, dy = o.offset
+        candidates = [(dx, dy - o.size)]
+        for ring in (1, 2, 3, 4, 5):
+            step = ring * (th + 2)
+            candidates += [(dx, dy - o.size - step), (dx, dy - o.size + step), (-tw - dx, dy - o.size),
+                           (-tw - dx, dy - o.size - step), (-tw - dx, dy - o.size + step)]
+        best = None
+        for need_inside in (True, False):  # inside the image if it can be, clear of the others in any case
+            for cx, cy in candidates:
+                box = (u + cx - 2, v + cy - 2, u + cx + tw + 2, v + cy + th)
+                inside = box[0] >= 0 and box[1] >= 0 and box[2] <= size[0] and box[3] <= size[1]
+                clear = all(box[2] <= t[0] or box[0] >= t[2] or box[3] <= t[1] or box[1] >= t[3] for t in taken)
+                if clear and (inside or not need_inside):
+                    best = (cx, cy, box)
+                    break
+            if best is not None:
+                break
+        if best is None:
+            cx, cy = candidates[0]
+            best = (cx, cy, (u + cx - 2, v + cy - 2, u + cx + tw + 2, v + cy + th))
+        cx, cy, box = best
+        taken.append(box)
+        if (cx, cy) != candidates[0]:
+            end = (u + cx, v + cy + th / 2) if cx >= 0 else (u + cx + tw, v + cy + th / 2)
+            draw.line([(u, v), end], fill=_colour(o.colour), width=1)
+        # a light halo keeps the text readable on any background
+        draw.text((u + cx, v + cy), o.text, fill=_colour(o.colour), font=font, stroke_width=2,
+                  stroke_fill=(255, 255, 255))
+    return taken
+
+
 # ----------------------------------------------------------------------------------------------- rendering --
-def render(sim: SimWorld, camera: Camera | None = None, overlays: Sequence[Overlay] = (), *,
-           shadow: bool = False) -> Image.Image:
-    """An RGB image of the world with TinyRenderer, overlays drawn on top."""
-    camera = camera or default_camera(sim)
+def _snapshot(sim: SimWorld, camera: Camera, shadow: bool) -> tuple[np.ndarray, np.ndarray]:
     with quiet():
-        _, _, rgba, _, _ = pb.getCameraImage(camera.width, camera.height, camera.view_matrix(),
-                                             camera.projection_matrix(), renderer=pb.ER_TINY_RENDERER,
-                                             lightDirection=[1.0, 1.5, 3.0], shadow=int(shadow),
-                                             lightAmbientCoeff=0.55, lightDiffuseCoeff=0.5,
-                                             lightSpecularCoeff=0.1, physicsClientId=sim.client)
-    pixels = np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)
-    image = Image.fromarray(pixels[:, :, :3].copy(), "RGB")
-    return draw_overlays(image, camera, overlays)
+        _, _, rgba, _, seg = pb.getCameraImage(camera.width, camera.height, camera.view_matrix(),
+                                               camera.projection_matrix(), renderer=pb.ER_TINY_RENDERER,
+                                               lightDirection=[1.0, 1.5, 3.0], shadow=int(shadow),
+                                               lightAmbientCoeff=0.55, lightDiffuseCoeff=0.5,
+                                               lightSpecularCoeff=0.1, physicsClientId=sim.client)
+    pixels = np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[:, :, :3]
+    return pixels.astype(float), np.asarray(seg).reshape(camera.height, camera.width)
+
+
+def render(sim: SimWorld, camera: Camera | None = None, overlays: Sequence[Overlay] = (), *,
+           shadow: bool = False, robot_alpha: float = 1.0, caption: str = "") -> Image.Image:
+    """An RGB image of the world with TinyRenderer, overlays drawn on top.  `robot_alpha` < 1 draws the robot
+    translucent (TinyRenderer has no transparency: the scene is rendered once more with the robot moved out of
+    sight, and the robot's pixels of the first image blended over it), so that it hides nothing behind it.
+    `caption`: a line (or a few) of text in a band along the image's bottom."""
+    camera = camera or default_camera(sim)
+    pixels, seg = _snapshot(sim, camera, shadow)
+    if robot_alpha < 1.0 and sim.robot is not None:
+        pos, orn = pb.getBasePositionAndOrientation(sim.robot, physicsClientId=sim.client)
+        pb.resetBasePositionAndOrientation(sim.robot, [0.0, 0.0, -1000.0], orn, physicsClientId=sim.client)
+        try:
+            behind, _ = _snapshot(sim, camera, shadow)
+        finally:
+            pb.resetBasePositionAndOrientation(sim.robot, pos, orn, physicsClientId=sim.client)
+        mine = ((seg & ((1 << 24) - 1)) == sim.robot) & (seg >= 0)
+        pixels[mine] = robot_alpha * pixels[mine] + (1 - robot_alpha) * behind[mine]
+    image = Image.fromarray(np.clip(pixels, 0, 255).astype(np.uint8), "RGB")
+    draw_overlays(image, camera, overlays)
+    if caption:
+        draw_caption(image, caption)
+    return image
+
+
+def draw_caption(image: Image.Image, text: str, size: int = 13, max_lines: int = 4) -> Image.Image:
+    """Text in a white band along the image's bottom (in place): wrapped to the width, at most `max_lines`
+    lines (the last ending with '…' when the text is longer)."""
+    draw = ImageDraw.Draw(image)
+    font = _font(size)
+    words, lines, line = text.split(), [], ""
+    for word in words:
+        trial = f"{line} {word}".strip()
+        if line and draw.textlength(trial, font=font) > image.width - 16:
+            lines.append(line)
+            line = word
+        else:
+            line = trial
+    if line:
+        lines.append(line)
+    if len(lines) > max_lines:
+        lines = lines[:max_lines]
+        while lines[-1] and draw.textlength(lines[-1] + " …", font=font) > image.width - 16:
+            lines[-1] = lines[-1].rsplit(" ", 1)[0] if " " in lines[-1] else lines[-1][:-1]
+        lines[-1] += " …"
+    band = (size + 4) * len(lines) + 8
+    overlay = Image.new("RGBA", (image.width, band), (255, 255, 255, 215))
+    image.paste(overlay, (0, image.height - band), overlay)
+    for k, line in enumerate(lines):
+        draw.text((8, image.height - band + 4 + k * (size + 4)), line, fill=(20, 20, 20), font=font)
+    return image
 
 
 def render_png(sim: SimWorld, path: str | Path, camera: Camera | None = None, overlays: Sequence[Overlay] = (),
-               *, shadow: bool = False) -> Image.Image:
+               *, shadow: bool = False, robot_alpha: float = 1.0, caption: str = "") -> Image.Image:
     """Render (see `render`) and write a PNG; returns the image."""
-    image = render(sim, camera, overlays, shadow=shadow)
+    image = render(sim, camera, overlays, shadow=shadow, robot_alpha=robot_alpha, caption=caption)
     image.save(str(path), format="PNG")
     return image
 
@@ -258,16 +385,20 @@ class GifRecorder:
     A frame is grabbed at the start and after every `every` physics steps (16 steps at 1/240 s: 15 frames per
     simulated second); playback is at most 15 fps (slower than real time when `every` is smaller).  `save()`
     (or the end of the `with` block) stops recording and writes the file.  `max_frames` caps the memory.
+    `robot_alpha` < 1 draws the robot translucent (see `render`); `caption`, set while recording, is drawn
+    along the bottom of the frames grabbed until it changes.
     """
 
     def __init__(self, sim: SimWorld, path: str | Path, every: int = 16, camera: Camera | None = None, *,
                  width: int = 320, height: int = 240, overlays: Sequence[Overlay] = (), max_frames: int = 900,
-                 shadow: bool = False) -> None:
+                 shadow: bool = False, robot_alpha: float = 1.0) -> None:
         self.sim, self.path, self.every = sim, Path(path), max(1, int(every))
         self.camera = camera.sized(width, height) if camera is not None else default_camera(sim, width, height)
         self.overlays = tuple(overlays)
         self.max_frames = max_frames
         self.shadow = shadow
+        self.robot_alpha = robot_alpha
+        self.caption = ""  # drawn along each frame's bottom (what is running), set by the caller as it goes
         self.frames: list[Image.Image] = []
         self._count = 0
         self._recording = True
@@ -281,7 +412,8 @@ class GifRecorder:
 
     def grab(self) -> None:
         if len(self.frames) < self.max_frames:
-            self.frames.append(render(self.sim, self.camera, self.overlays, shadow=self.shadow))
+            self.frames.append(render(self.sim, self.camera, self.overlays, shadow=self.shadow,
+                                      robot_alpha=self.robot_alpha, caption=self.caption))
 
     @property
     def fps(self) -> float:
@@ -308,3 +440,52 @@ class GifRecorder:
 
     def __exit__(self, *exc) -> None:
         self.save()
+
+
+def with_inset(sim: SimWorld, image: Image.Image, boxes: Sequence[tuple[np.ndarray, np.ndarray]], *,
+               fraction: float = 0.36, robot_alpha: float = 0.35, key: Sequence[tuple[Colour, str]] = ()
+               ) -> Image.Image:
+    """The image with a panel on its right (so that it hides nothing of the scene): a top-down view of
+    `boxes` (the task's bounding boxes), `fraction` of the image's width, +x (away from the robot, when it
+    faces +x) up and +y to the left, with a scale bar and the extents shown; under it the colour `key`."""
+    w = max(80, int(image.width * fraction))
+    h = max(60, int(w * 0.75))
+    cam = fit_camera(boxes, w, h, direction=(0.0, 0.0, 1.0), up=(1.0, 0.0, 0.0), fov=30.0, margin=0.08)
+    inset = render(sim, cam, robot_alpha=robot_alpha)
+    draw = ImageDraw.Draw(inset)
+    dist = float(np.linalg.norm(np.subtract(cam.eye, cam.target)))
+    per_px = 2 * dist * math.tan(math.radians(cam.fov) / 2) / h  # metres per pixel at the target's height
+    bar = next((L for L in (0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0) if L / per_px >= w / 5), 2.0)
+    px = bar / per_px
+    font = _font(11)
+    x0, y0 = 8, h - 12
+    draw.rectangle([x0 - 3, y0 - 17, x0 + px + 3 + draw.textlength(f" {bar:g} m", font=font), y0 + 5],
+                   fill=(255, 255, 255))
+    draw.line([(x0, y0), (x0 + px, y0)], fill=(0, 0, 0), width=3)
+    draw.line([(x0, y0 - 5), (x0, y0 + 3)], fill=(0, 0, 0), width=1)
+    draw.line([(x0 + px, y0 - 5), (x0 + px, y0 + 3)], fill=(0, 0, 0), width=1)
+    draw.text((x0 + px + 4, y0 - 12), f"{bar:g} m", fill=(0, 0, 0), font=font)
+    span_x, span_y = per_px * h, per_px * w  # the view's extent along x (image up) and y (image left)
+    head = f"top view: {span_y:.2f} m (y) × {span_x:.2f} m (x, up)"
+    draw.rectangle([0, 0, draw.textlength(head, font=font) + 8, 15], fill=(255, 255, 255))
+    draw.text((4, 1), head, fill=(0, 0, 0), font=font)
+    draw.rectangle([0, 0, w - 1, h - 1], outline=(60, 60, 60), width=1)
+    out = Image.new("RGB", (image.width + w + 12, image.height), (255, 255, 255))
+    out.paste(image, (0, 0))
+    out.paste(inset, (image.width + 6, 6))
+    panel = ImageDraw.Draw(out)
+    font = _font(12)
+    y = h + 16
+    for colour, text in key:
+        panel.rectangle([image.width + 8, y + 2, image.width + 20, y + 14], fill=_colour(colour))
+        words, line = text.split(), ""
+        for word in words:  # wrapped to the panel's width
+            if line and panel.textlength(f"{line} {word}", font=font) > w - 22:
+                panel.text((image.width + 26, y), line, fill=(20, 20, 20), font=font)
+                y += 16
+                line = word
+            else:
+                line = f"{line} {word}".strip()
+        panel.text((image.width + 26, y), line, fill=(20, 20, 20), font=font)
+        y += 20
+    return out
