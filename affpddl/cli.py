@@ -484,7 +484,7 @@ def evaluators() -> None:
     the robot or a region.  A relation evaluator's first kind is the tuple's
     entity, the others its parameters.
     """
-    from affpddl.semattach.registry import EVALUATORS, ROBOT_MODELS
+    from affpddl.model.registry import EVALUATORS, ROBOT_MODELS
 
     width = max(len(name) for name in EVALUATORS)
     for spec in EVALUATORS.values():

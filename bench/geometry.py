@@ -325,7 +325,7 @@ def evaluator_rows(repeat_heavy: bool = True) -> list[tuple[str, Callable, Calla
     either side).  `repeat_heavy`: include the held-tool rows (each call recomputes the tool prototypes)."""
     from affpddl.frontend import load
     from affpddl.planner.expansion import Act, Expander
-    from affpddl.planner.state import State
+    from affpddl.model.state import State
     from affpddl.semattach.geometric import GeometricBackend
 
     task = load(SCENE_DOMAIN, SCENE_PROBLEM)

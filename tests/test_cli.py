@@ -123,7 +123,7 @@ def test_version(flag):
 
 
 def test_evaluators_lists_the_registry():
-    from affpddl.semattach.registry import EVALUATORS
+    from affpddl.model.registry import EVALUATORS
 
     result = run("evaluators")
     assert result.exit_code == 0

@@ -31,7 +31,7 @@ from affpddl.grammar.parser import UNSUPPORTED
 from affpddl.model import requirements as req
 from affpddl.model.relations import BUILTIN_RELATIONS, builtin_relation
 from affpddl.model.scene import ENTRY_KEYS, SHAPES
-from affpddl.semattach.registry import EVALUATORS, ROBOT_MODELS
+from affpddl.model.registry import EVALUATORS, ROBOT_MODELS
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "language.md"
 TEXT = DOC.read_text(encoding="utf-8")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from affpddl.frontend import load
-from affpddl.planner.state import State
+from affpddl.model.state import State
 from affpddl.semattach.geometric import GeometricBackend
 
 ROOT = Path(__file__).resolve().parents[1]

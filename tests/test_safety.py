@@ -166,7 +166,8 @@ def test_the_robot_model_refuses_a_billion_laughs_urdf_before_pinocchio_reads_it
 
 
 def test_the_urdf_scan_passes_ordinary_files_and_finds_a_doctype_anywhere_in_the_prolog(tmp_path):
-    from affpddl.semattach.robot import FETCH_URDF, scan_urdf
+    from affpddl.model.urdf import scan_urdf
+    from affpddl.semattach.robot import FETCH_URDF
 
     scan_urdf(FETCH_URDF)  # the built-in model
     ok = tmp_path / "ok.urdf"

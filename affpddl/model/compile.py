@@ -17,7 +17,7 @@ from affpddl.model import model as m
 from affpddl.model import requirements as req
 from affpddl.model.relations import BUILTIN_RELATIONS, builtin_relation
 from affpddl.model.scene import compile_scene
-from affpddl.semattach.registry import EVALUATORS, PREDICATE, RELATION, python_reference_error
+from affpddl.model.registry import EVALUATORS, PREDICATE, RELATION, python_reference_error
 
 
 class _Scope:

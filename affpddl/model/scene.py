@@ -23,7 +23,8 @@ from typing import Union
 
 from affpddl.diagnostics import DiagnosticError, Diagnostics, Span, did_you_mean
 from affpddl.grammar import ast
-from affpddl.semattach.registry import ROBOT_MODELS
+from affpddl.model.registry import ROBOT_MODELS
+from affpddl.model.urdf import scan_urdf
 
 
 @dataclass(frozen=True, slots=True)
@@ -396,8 +397,6 @@ class SceneReader:
 
     def safe_urdf(self, path: str) -> None:
         """A URDF with a DTD or entity declarations is refused here, before any parser reads it."""
-        from affpddl.semattach.robot import scan_urdf
-
         try:
             scan_urdf(path)
         except DiagnosticError as exc:

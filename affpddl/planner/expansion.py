@@ -43,7 +43,7 @@ from affpddl.bt import model as bt
 from affpddl.model import model as m
 from affpddl.planner.regression import SearchLimit, SearchStats
 from affpddl.planner.relevance import Dependency, RelevanceIndex, dependencies_of
-from affpddl.planner.state import CONTEXT, State, ground_atom, substitute, tuple_changes
+from affpddl.model.state import CONTEXT, State, ground_atom, substitute, tuple_changes
 from affpddl.semattach.interface import Backend
 from affpddl.model.relations import builtin_relation
 

@@ -2,7 +2,7 @@
 
 `GeometricBackend(scene, base_dir)` implements `evaluate(evaluator, args,
 state)` and `sample(evaluator, entity, params, state)` (affpddl.semattach.
-interface) for the evaluator names of affpddl.semattach.registry, by real
+interface) for the evaluator names of affpddl.model.registry, by real
 computations on the scene: the robot model (Pinocchio, robot.py), the world's
 collision layer (coal, world.py), the tool shape analysis (shapes/) and the
 Augment operator's prototype and grasps (augment.py).
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affpddl.planner.state import CONTEXT, State
+from affpddl.model.state import CONTEXT, State
 from affpddl.semattach.robot import RobotModel, pose_matrix
 from affpddl.semattach.shapes.parts import oriented_extents
 from affpddl.semattach.world import World

@@ -5,7 +5,7 @@
                                                     candidate values of a function relation
 
 `evaluator` is the name the domain binds in `(:attachments ...)`: a built-in
-(affpddl.semattach.registry) or 'python:module:function'.  A Python evaluator
+(affpddl.model.registry) or 'python:module:function'.  A Python evaluator
 is a function `fn(args, state) -> bool` (predicate) or
 `fn(entity, params, state) -> list` (relation); it is imported only when the
 user allows it (`--allow-code`), with the domain file's folder on the import
@@ -23,7 +23,7 @@ from typing import Callable, Protocol
 
 from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity
 from affpddl.model import model as m
-from affpddl.planner.state import State
+from affpddl.model.state import State
 
 
 class Backend(Protocol):

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import sys
 import tempfile
 from contextlib import contextmanager
@@ -27,6 +26,7 @@ import pinocchio as pin
 from numpy.linalg._umath_linalg import solve1 as _solve  # np.linalg.solve's kernel for one right-hand side
 
 from affpddl.diagnostics import did_you_mean
+from affpddl.model.urdf import scan_urdf
 
 try:  # coal ships with the pin wheel
     import coal
@@ -40,42 +40,6 @@ FETCH_ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
 FETCH_EE = "gripper_link"
 FETCH_TIP = "gripper_tip_link"
 BUILT_IN = {"fetch": (FETCH_URDF, FETCH_ARM, FETCH_EE)}
-
-
-_PROLOG = re.compile(rb"<!--.*?-->|<\?.*?\?>|<!(?P<decl>DOCTYPE|ENTITY)\b|<[A-Za-z_:]", re.DOTALL | re.IGNORECASE)
-
-
-def scan_urdf(path: str | Path) -> None:
-    """Refuse a URDF that declares a DTD or entities, before any XML parser sees it.
-
-    Entity declarations are the way to a "billion laughs" file (a few hundred bytes that expand to
-    gigabytes); a URDF never needs them.  Only the prolog is read for them (a DOCTYPE must come before
-    the root element).  A `DiagnosticError` at FILE:LINE:COL of the declaration (or naming the file,
-    when it cannot be read) says what is wrong."""
-    from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity, Source, Span
-
-    name = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise DiagnosticError([Diagnostic.at_file(name, f"cannot read the URDF file: {exc.strerror}")]) from None
-    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):  # UTF-16, with its byte order mark
-        data = data.decode("utf-16", "replace").encode("utf-8")
-    for match in _PROLOG.finditer(data):
-        if match.group("decl") is None:
-            if match.group().startswith((b"<!--", b"<?")):
-                continue
-            return  # the root element: no DOCTYPE before it
-        before = data[: match.start()].decode("utf-8", "replace")
-        line = before.count("\n") + 1
-        col = len(before) - (before.rfind("\n") + 1) + 1
-        source = Source(name, data.decode("utf-8", "replace"))
-        what = match.group("decl").decode().upper()
-        raise DiagnosticError([Diagnostic(
-            Severity.ERROR, Span(source, line, col, line, col + len(match.group())),
-            f"this URDF file has a <!{what} ...> declaration; affpddl reads no DTD or entity declarations in a "
-            f"URDF (entities can expand without bound, as in a 'billion laughs' file): remove it",
-        )])
 
 
 class URDFError(ValueError):

@@ -54,7 +54,7 @@ from affpddl.bt import model as btm
 from affpddl.bt.btcpp import run_in_btcpp
 from affpddl.model import model as m
 from affpddl.planner.expansion import Act, Expander
-from affpddl.planner.state import State
+from affpddl.model.state import State
 from affpddl.semattach.geometric import (BOUNDEDNESS, ENGAGE_GAP, GRASP, POSE, PULL, PUSH, GeometricBackend,
                                          HeldTool, frame_along)
 from affpddl.semattach.motion import Collisions, plan_path

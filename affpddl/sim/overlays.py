@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from affpddl.planner.state import substitute
+from affpddl.model.state import substitute
 from affpddl.sim.render import Box, Label, Point, Segment
 
 BLUE, ORANGE, RED, GREEN = (40, 110, 230), (240, 140, 20), (220, 30, 30), (20, 170, 60)

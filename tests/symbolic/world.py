@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from affpddl.planner.state import State
+from affpddl.model.state import State
 from affpddl.semattach.interface import FunctionBackend
 
 
