@@ -7,7 +7,7 @@ Everything is measured in this one run (CPU time shared with whatever else runs:
 
 Overhead rows are (name, wrapped callable, raw callable): the raw callable makes the same Pinocchio/coal calls
 (same number of DLS iterations, collision checks and distance queries, as counted by the wrapped call's
-`augment.Stats`) in a bare loop, so the ratio is the wrapper's own cost. Add rows for the geometric evaluators
+`kinematics.ik.Stats`) in a bare loop, so the ratio is the wrapper's own cost. Add rows for the geometric evaluators
 to `overhead_rows()` (or append to the list it returns) in the same form; a raw of None prints the time only.
 
 The geometric evaluators' rows (`evaluator_rows`, on problems/push-screwdriver.pddl's scene with
@@ -32,10 +32,12 @@ import trimesh
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from affpddl.semattach import augment  # noqa: E402
-from affpddl.semattach.augment import (Stats, _LinkScene, _link, _se3, _Solver, _tf, grasp_poses, judge,  # noqa: E402
-                                       prototype, tip_frame)
-from affpddl.semattach.robot import RobotModel, coal  # noqa: E402
+from affpddl.semattach.grasps import contact_frame, grasp_poses, tip_frame  # noqa: E402
+from affpddl.semattach.judge import judge  # noqa: E402
+from affpddl.semattach.kinematics.frames import coal_tf, se3  # noqa: E402
+from affpddl.semattach.kinematics.ik import Solver, Stats  # noqa: E402
+from affpddl.semattach.prototype import _LinkScene, _link, prototype  # noqa: E402
+from affpddl.semattach.kinematics import RobotModel, coal  # noqa: E402
 from affpddl.semattach.shapes import analyse_parts, clear_cache, describe_tool, fit_superquadric  # noqa: E402
 from affpddl.semattach.shapes.parts import union_primitives  # noqa: E402
 
@@ -96,7 +98,7 @@ def ratio(wrapped: Callable, raw: Callable, repeat: int, min_time: float = 0.02)
 
 # ------------------------------------------------------------------------------------------------ raw replays
 class Raw:
-    """Bare Pinocchio / coal calls: one DLS iteration is what `_Solver.solve` calls per iteration."""
+    """Bare Pinocchio / coal calls: one DLS iteration is what `Solver.solve` calls per iteration."""
 
     def __init__(self, r: RobotModel) -> None:
         self.r, self.m = r, r.model
@@ -111,9 +113,9 @@ class Raw:
         self.lo, self.hi = self.m.lowerPositionLimit[self.bidx], self.m.upperPositionLimit[self.bidx]
         # distance queries: the prototype's capsule link at the channel's mouth against the robot's obstacles
         shape, M = _link("capsule", 0.1, 0.08, 0.3, 0.031)
-        self.link, self.link_tf = shape, _tf(T(0.9, 0.0, 0.84) @ M)
+        self.link, self.link_tf = shape, coal_tf(T(0.9, 0.0, 0.84) @ M)
         self.items = [(s, tf) for _, s, tf in _LinkScene(r, None, (), Stats()).items] or \
-            [(coal.Box(0.6, 0.01, 0.1), _tf(T(1.25, 0.055, 0.8)))]
+            [(coal.Box(0.6, 0.01, 0.1), coal_tf(T(1.25, 0.055, 0.8)))]
         self.req, self.res = coal.DistanceRequest(), coal.DistanceResult()
 
     def dls(self, n: int) -> None:
@@ -179,17 +181,17 @@ def overhead_rows() -> list[tuple[str, Callable, Callable | None]]:
     rows: list[tuple[str, Callable, Callable | None]] = []
 
     # the DLS core, reachable (full pose) and unreachable (axis mode, runs to its stagnation test)
-    sv = _Solver(free)
-    reach = _se3(T(0.9, 0.1, 0.9))
-    far = _se3(T(1.4, 0.0, 0.84))
-    for name, g, mode in (("_Solver.solve, reachable pose", reach, "pose"),
-                          ("_Solver.solve, unreachable, axis", far, "axis")):
-        st = counted(lambda s, g=g, mode=mode: _Solver(free, stats=s).solve(g, free.neutral(), mode))
+    sv = Solver(free)
+    reach = se3(T(0.9, 0.1, 0.9))
+    far = se3(T(1.4, 0.0, 0.84))
+    for name, g, mode in (("Solver.solve, reachable pose", reach, "pose"),
+                          ("Solver.solve, unreachable, axis", far, "axis")):
+        st = counted(lambda s, g=g, mode=mode: Solver(free, stats=s).solve(g, free.neutral(), mode))
         rows.append((name, lambda g=g, mode=mode: sv.solve(g, free.neutral(), mode), raw_free.replay(st)))
 
-    svc = _Solver(chan)
+    svc = Solver(chan)
     q = chan.neutral()
-    rows.append(("_Solver.collides (channel scene)", lambda: svc.collides(q), lambda: raw_chan.collisions(1)))
+    rows.append(("Solver.collides (channel scene)", lambda: svc.collides(q), lambda: raw_chan.collisions(1)))
 
     sc = _LinkScene(chan, None, (), Stats())
     shape, M = _link("capsule", 0.1, 0.08, 0.3, 0.031)
@@ -217,7 +219,7 @@ def overhead_rows() -> list[tuple[str, Callable, Callable | None]]:
     rows.append(("grasp_poses, stick on the table, with IK", lambda: grasp_poses(d, stick, use, pose, robot=table),
                  Raw(table).replay(st)))
     g = grasp_poses(d, stick, use, pose)[0]
-    Tc = augment._contact_frame(np.asarray(use.point), np.asarray(use.direction))
+    Tc = contact_frame(np.asarray(use.point), np.asarray(use.direction))
     rows.append(("tip_frame (no Pinocchio/coal; raw = its one product)", lambda: tip_frame(g),
                  lambda: g.T_tool_in_gripper @ Tc))
     rows.extend(evaluator_rows())
@@ -237,7 +239,8 @@ WORLD_CALLS = ("sweep_free", "sweep_blockers", "sweep_contact", "support", "is_s
                "colliding", "penetration", "distance", "lowest_z", "contact_patch", "placed_mesh", "line_poses",
                "line_target")
 REGION_CALLS = ("contains", "contains_points")
-MODULE_CALLS = (("affpddl.semattach.augment", ("prototype", "judge", "grasp_poses", "tip_frame")),
+MODULE_CALLS = (("affpddl.semattach.prototype", ("prototype",)), ("affpddl.semattach.judge", ("judge",)),
+                ("affpddl.semattach.grasps", ("grasp_poses", "tip_frame")),
                 ("affpddl.semattach.shapes.predicates", ("describe_tool",)))
 
 

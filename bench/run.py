@@ -69,19 +69,19 @@ TIMED = [
     ("render", "affpddl.cli", "_render_semantic", "function"),
     ("backend", "affpddl.semattach.geometric", "GeometricBackend.__init__", "function"),
     ("world", "affpddl.semattach.world", "World.from_scene", "classmethod"),
-    ("robot model", "affpddl.semattach.robot", "RobotModel.__init__", "function"),
-    ("add_obstacle", "affpddl.semattach.robot", "RobotModel.add_obstacle", "function"),
+    ("robot model", "affpddl.semattach.kinematics", "RobotModel.__init__", "function"),
+    ("add_obstacle", "affpddl.semattach.kinematics", "RobotModel.add_obstacle", "function"),
     ("solve", "affpddl.planner.expansion", "Expander.solve", "function"),
     ("evaluate", "affpddl.semattach.geometric", "GeometricBackend.evaluate", "function"),
     ("sample", "affpddl.semattach.geometric", "GeometricBackend.sample", "function"),
     ("tool_in_hand", "affpddl.semattach.geometric", "GeometricBackend.tool_in_hand", "function"),
     ("_proto_key", "affpddl.semattach.geometric", "GeometricBackend._proto_key", "function"),
     ("prototype_targets", "affpddl.semattach.geometric", "GeometricBackend.prototype_targets", "function"),
-    ("augment.prototype", "affpddl.semattach.augment", "prototype", "function"),
-    ("augment.judge", "affpddl.semattach.augment", "judge", "function"),
-    ("augment.grasp_poses", "affpddl.semattach.augment", "grasp_poses", "function"),
+    ("augment.prototype", "affpddl.semattach.prototype", "prototype", "function"),
+    ("augment.judge", "affpddl.semattach.judge", "judge", "function"),
+    ("augment.grasp_poses", "affpddl.semattach.grasps", "grasp_poses", "function"),
     ("describe_tool", "affpddl.semattach.shapes.predicates", "describe_tool", "function"),
-    ("RobotModel.ik", "affpddl.semattach.robot", "RobotModel.ik", "function"),
+    ("RobotModel.ik", "affpddl.semattach.kinematics", "RobotModel.ik", "function"),
     ("World.sweep_free", "affpddl.semattach.world", "World.sweep_free", "function"),
 ]
 # the ones a cause names (not the containers: load/backend/solve/evaluate/tool_in_hand hold the others)
@@ -267,7 +267,8 @@ def no_plan_reason(err: str) -> str:
 
 
 PLAN_MODULES = ("affpddl.cli", "affpddl.planner.expansion", "affpddl.semattach.interface",
-                "affpddl.semattach.geometric", "affpddl.semattach.augment", "affpddl.semattach.shapes.predicates",
+                "affpddl.semattach.geometric", "affpddl.semattach.prototype", "affpddl.semattach.judge",
+                "affpddl.semattach.grasps", "affpddl.semattach.shapes.predicates",
                 "affpddl.bt.xml")
 
 

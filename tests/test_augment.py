@@ -16,9 +16,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from affpddl.semattach.augment import (FETCH_GRIPPER, Prototype, bare_tip, grasp_poses, gripper_spec, judge,
-                                       prototype, tip_frame)
-from affpddl.semattach.robot import RobotModel, coal
+from affpddl.semattach.grasps import grasp_poses, tip_frame
+from affpddl.semattach.gripper import FETCH_GRIPPER, bare_tip, gripper_spec
+from affpddl.semattach.judge import judge
+from affpddl.semattach.kinematics import RobotModel, coal
+from affpddl.semattach.prototype import Prototype, prototype
 from affpddl.semattach.shapes import describe_tool, union_primitives
 
 TORSO = 0.2

@@ -16,7 +16,7 @@ import pinocchio as pin  # the `pin` wheel
 import rtbdata
 
 from affpddl.model.scene import Pose, Robot  # noqa: E402
-from affpddl.semattach.robot import FETCH_ARM, FETCH_URDF, RobotModel, coal  # noqa: E402
+from affpddl.semattach.kinematics import FETCH_ARM, FETCH_URDF, RobotModel, coal  # noqa: E402
 
 TORSO = 0.2
 

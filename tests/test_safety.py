@@ -154,7 +154,7 @@ def test_a_billion_laughs_urdf_in_a_scene_is_refused_at_once_in_little_memory(bo
 
 def test_the_robot_model_refuses_a_billion_laughs_urdf_before_pinocchio_reads_it(bomb):
     from affpddl.model.scene import Pose, Robot
-    from affpddl.semattach.robot import RobotModel
+    from affpddl.semattach.kinematics import RobotModel
 
     robot = Robot("r", None, "bomb.urdf", Pose(), (), ("arm_joint",), "tip")
     start = time.monotonic()
@@ -167,7 +167,7 @@ def test_the_robot_model_refuses_a_billion_laughs_urdf_before_pinocchio_reads_it
 
 def test_the_urdf_scan_passes_ordinary_files_and_finds_a_doctype_anywhere_in_the_prolog(tmp_path):
     from affpddl.model.urdf import scan_urdf
-    from affpddl.semattach.robot import FETCH_URDF
+    from affpddl.semattach.kinematics import FETCH_URDF
 
     scan_urdf(FETCH_URDF)  # the built-in model
     ok = tmp_path / "ok.urdf"

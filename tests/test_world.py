@@ -16,7 +16,7 @@ pytest.importorskip("coal")
 
 from affpddl.frontend import load  # noqa: E402
 from affpddl.model import scene as sc  # noqa: E402
-from affpddl.semattach.robot import pose_matrix  # noqa: E402
+from affpddl.semattach.kinematics import pose_matrix  # noqa: E402
 from affpddl.semattach.world import CONTACT_TOL, GeometryError, World  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -5,7 +5,7 @@ state)` and `sample(evaluator, entity, params, state)` (affpddl.semattach.
 interface) for the evaluator names of affpddl.model.registry, by real
 computations on the scene: the robot model (Pinocchio, robot.py), the world's
 collision layer (coal, world.py), the tool shape analysis (shapes/) and the
-Augment operator's prototype and grasps (augment.py).
+Augment operator's prototype, judging and grasps (prototype.py, judge.py, grasps.py).
 
 What the evaluators read from the planner's predicted state (the contract
 between a domain and these evaluators; domains/tooluse.pddl follows it):
@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from affpddl.model.state import CONTEXT, State
-from affpddl.semattach.robot import RobotModel, pose_matrix
+from affpddl.semattach.kinematics import RobotModel, pose_matrix
 from affpddl.semattach.shapes.parts import oriented_extents
 from affpddl.semattach.world import World
 
@@ -81,7 +81,7 @@ class HeldTool:
     """A tool in the gripper: how it is held and the contact regions it offers (gripper_link frame)."""
 
     name: str
-    grasps: dict[str, object] = field(default_factory=dict)  # mode -> augment.Grasp
+    grasps: dict[str, object] = field(default_factory=dict)  # mode -> grasps.Grasp
     contacts: dict[str, list[np.ndarray]] = field(default_factory=dict)  # mode -> contact frames in gripper_link
 
 
@@ -674,7 +674,7 @@ class GeometricBackend:
 
     def prototype(self, mode: str):
         """The tool prototype for a mode (Algorithm 1): the least added length over the variants."""
-        from affpddl.semattach import augment
+        from affpddl.semattach.prototype import prototype
 
         targets = self.prototype_targets(mode)
         key = self._proto_key(mode, targets)
@@ -689,7 +689,7 @@ class GeometricBackend:
                 continue
             # the added link must clear the environment (obstacles), not the movable bodies (the thesis:
             # "the collision depth between the augmented tool and the environment")
-            proto = augment.prototype(self.robot, targets[k], contact=CONTACT[mode], exclude=self._body_pieces())
+            proto = prototype(self.robot, targets[k], contact=CONTACT[mode], exclude=self._body_pieces())
             if best is None or (proto.converged, -proto.needed) > (best.converged, -best.needed):
                 best = proto
         self._memo[key] = best
@@ -712,7 +712,8 @@ class GeometricBackend:
     def tool_in_hand(self, tool: str, state: State | None) -> HeldTool | None:
         """How the tool is held for each mode (Augment): the prototype of the mode, the tool judged against it
         from its geometry, and the first use with a reachable grasp of the tool where it lies.  None: no mode."""
-        from affpddl.semattach import augment
+        from affpddl.semattach.judge import judge
+        from affpddl.semattach.grasps import grasp_poses, tip_frame
 
         if tool in self.pinned and state is not None and self.is_held(tool, state):
             return self.pinned[tool]
@@ -740,7 +741,7 @@ class GeometricBackend:
                            f"needs {proto.lever:.3f} m from a grasp to the contact")
                 continue
             descriptor = self.describe(tool)
-            verdict = augment.judge(descriptor, proto, rigid=rigid, mesh=solid.mesh)
+            verdict = judge(descriptor, proto, rigid=rigid, mesh=solid.mesh)
             self._note(f"{tool} for {mode}: " + "; ".join(verdict.reasons))
             if not verdict.accepted:
                 continue
@@ -749,12 +750,12 @@ class GeometricBackend:
             if state is not None:
                 self.place(state, ignore=(tool,))
             for use in verdict.uses:
-                grasps = augment.grasp_poses(descriptor, solid.mesh, use, where, robot=self.robot,
+                grasps = grasp_poses(descriptor, solid.mesh, use, where, robot=self.robot,
                                              exclude=tuple(f"{tool}#{k}" for k in range(len(solid.pieces))))
                 grasp = next((g for g in grasps if g.reachable), None)
                 if grasp is not None:
                     held.grasps[mode] = grasp
-                    held.contacts[mode] = [augment.tip_frame(grasp)]
+                    held.contacts[mode] = [tip_frame(grasp)]
                     self._note(f"{tool} for {mode}: grasp at {_fmt(grasp.grasp_point)} ({grasp.approach}), "
                                f"contact {use.contact} at {_fmt(use.point)}, lever {grasp.lever:.3f} m")
                     break
@@ -770,7 +771,7 @@ class GeometricBackend:
         admits it (the same hold and axis, the grasp point inside its grasp segment, a lever long enough):
         the tool is not regrasped between strokes, a different part of it makes the contact (the thesis's
         claw pulls, the back of the same hammer's head pushes)."""
-        from affpddl.semattach import augment
+        from affpddl.semattach.grasps import tip_frame
 
         if len(held.grasps) < 2:
             return
@@ -787,7 +788,7 @@ class GeometricBackend:
                 if not lo - 1e-6 <= t <= hi + 1e-6 or lever < use.need - 1e-9:
                     continue
                 shared = dataclasses.replace(g, use=use, lever=lever, tip_in_gripper=None)
-                shared = dataclasses.replace(shared, tip_in_gripper=augment.tip_frame(shared))
+                shared = dataclasses.replace(shared, tip_in_gripper=tip_frame(shared))
                 held.grasps[other], held.contacts[other] = shared, [shared.tip_in_gripper]
                 self._note(f"{tool} for {other}: held as for {first} (grasp at {_fmt(g.grasp_point)}), contact "
                            f"{use.contact} at {_fmt(use.point)}, lever {lever:.3f} m")

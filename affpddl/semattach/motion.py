@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from affpddl.semattach.robot import RobotModel
+from affpddl.semattach.kinematics import RobotModel
 
 TOOL_ROBOT_MARGIN = 0.004  # m kept between a held tool and the robot's own links (not the hand holding it)
 

@@ -75,7 +75,7 @@ import numpy as np
 import trimesh
 
 from affpddl.model import scene as sc
-from affpddl.semattach.robot import coal, pose_matrix
+from affpddl.semattach.kinematics import coal, pose_matrix
 from affpddl.semattach.shapes.parts import mesh_key, union_primitives
 
 __all__ = ["GeometryError", "Solid", "RegionGeometry", "World", "CONTACT_TOL", "MAX_FACES", "MAX_COORDINATE",

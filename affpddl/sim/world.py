@@ -701,7 +701,7 @@ class SimWorld:
         return kw
 
     def _add_robot(self, robot, base_dir) -> None:
-        from affpddl.semattach.robot import BUILT_IN
+        from affpddl.semattach.kinematics import BUILT_IN
 
         c = self.client
         if robot.model is not None:

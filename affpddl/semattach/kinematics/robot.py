@@ -1,7 +1,7 @@
 """The robot model: forward kinematics, Jacobians, inverse kinematics and collision checks (Pinocchio + coal).
 
-A `RobotModel` is built from a URDF (the built-in Fetch in `data/fetch.urdf`, or the user's file).  Every joint
-that is not an arm joint is locked at a fixed value (the scene's `:joints`, e.g. the torso height; otherwise 0
+A `RobotModel` is built from a URDF (the built-in Fetch in `semattach/data/fetch.urdf`, or the user's file).  Every
+joint that is not an arm joint is locked at a fixed value (the scene's `:joints`, e.g. the torso height; otherwise 0
 clipped to its limits), and the base is placed at the scene's base pose through a free-flyer root joint that is
 locked too; `pin.buildReducedModel` removes them all.  What remains is the arm chain.
 
@@ -13,9 +13,6 @@ between q and one angle (or displacement) per arm joint.
 from __future__ import annotations
 
 import math
-import os
-import sys
-import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,90 +20,21 @@ from typing import Iterable, Sequence
 
 import numpy as np
 import pinocchio as pin
-from numpy.linalg._umath_linalg import solve1 as _solve  # np.linalg.solve's kernel for one right-hand side
 
 from affpddl.diagnostics import did_you_mean
 from affpddl.model.urdf import scan_urdf
 
-try:  # coal ships with the pin wheel
-    import coal
-except ImportError:  # pragma: no cover - older wheels name it hppfcl
-    import hppfcl as coal  # type: ignore[no-redef]
+from .collisions import PairScreen, coal
+from .dls import dls
+from .urdf import URDFError, load_urdf
 
-DATA = Path(__file__).with_name("data")
+DATA = Path(__file__).resolve().parents[1] / "data"
 FETCH_URDF = DATA / "fetch.urdf"
 FETCH_ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
              "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 FETCH_EE = "gripper_link"
 FETCH_TIP = "gripper_tip_link"
 BUILT_IN = {"fetch": (FETCH_URDF, FETCH_ARM, FETCH_EE)}
-
-
-class URDFError(ValueError):
-    """A URDF that cannot be used: not well-formed, not a <robot>, refused by urdfdom, a mesh it names missing, or
-    without the joints and links the scene names.  `RobotModel.from_scene` reports it at the scene's robot entry."""
-
-    def __init__(self, path: str, reason: str) -> None:
-        super().__init__(f"{path}: {reason}")
-        self.path = path
-        self.reason = reason
-
-
-class _Fd2:
-    """Collects what C++ code (urdfdom) writes on file descriptor 2 while the `with` block runs."""
-
-    def __enter__(self) -> "_Fd2":
-        try:
-            sys.stderr.flush()
-        except Exception:  # pragma: no cover - a closed or odd stderr
-            pass
-        self.text = ""
-        self._tmp = tempfile.TemporaryFile()
-        self._saved = os.dup(2)
-        os.dup2(self._tmp.fileno(), 2)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        os.dup2(self._saved, 2)
-        os.close(self._saved)
-        self._tmp.seek(0)
-        self.text = self._tmp.read().decode("utf-8", "replace")
-        self._tmp.close()
-
-
-def _urdfdom_errors(text: str) -> str:
-    """The messages of urdfdom's 'Error:' lines, without their 'at line N in model.cpp' continuations."""
-    found = [line.split(":", 1)[1].strip() for line in text.splitlines() if line.startswith("Error:")]
-    return "; ".join(dict.fromkeys(m for m in found if m))
-
-
-def _load_urdf(urdf: str, package_dirs: Sequence[str]):
-    """Pinocchio's model (on a free-flyer root) and collision geometry of a URDF, or a URDFError: the file is
-    parsed by Python's XML reader first (`scan_urdf` has refused DTDs and entities), for the position of an XML
-    fault; urdfdom's own complaints are collected from stderr and refuse the file even when Pinocchio goes on
-    (it drops a collision element it cannot read, leaving a link without collision geometry)."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(urdf).getroot()
-    except ET.ParseError as exc:
-        line, col = exc.position
-        reason = str(exc).split(": line ")[0]
-        raise URDFError(urdf, f"not well-formed XML at line {line}, column {col + 1} ({reason})") from None
-    except OSError as exc:
-        raise URDFError(urdf, f"cannot read it: {exc.strerror}") from None
-    if root.tag != "robot":
-        raise URDFError(urdf, f"its root element is <{root.tag}>, not <robot>")
-    try:
-        with _Fd2() as noise:
-            full = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
-            geom = pin.buildGeomFromUrdf(full, urdf, pin.GeometryType.COLLISION, package_dirs=list(package_dirs))
-    except (ValueError, RuntimeError) as exc:  # Pinocchio's answer to a URDF it cannot build
-        raise URDFError(urdf, _urdfdom_errors(noise.text) or str(exc)) from None
-    complaints = _urdfdom_errors(noise.text)
-    if complaints:
-        raise URDFError(urdf, f"urdfdom could not read all of it: {complaints}")
-    return full, geom
 
 
 def pose_matrix(position: Sequence[float] = (0.0, 0.0, 0.0),
@@ -140,7 +68,7 @@ class RobotModel:
                  package_dirs: Sequence[str | Path] = (), self_collision: bool = True) -> None:
         urdf = str(urdf)
         scan_urdf(urdf)  # no DTD, no entities: nothing for an XML parser to expand
-        full, geom = _load_urdf(urdf, [str(p) for p in package_dirs])
+        full, geom = load_urdf(urdf, [str(p) for p in package_dirs])
         fixed = dict(fixed or {})
         names = list(full.names)
         unknown = [j for j in list(arm) + list(fixed) if j not in names]
@@ -303,57 +231,44 @@ class RobotModel:
             return IKResult(None, math.inf, 0, 0, "out of reach")
         fid = self.ee_frame if frame is None else self.model.getFrameId(frame)
         goal = pin.SE3(target[:3, :3], target[:3, 3])
-        p_goal, R_goal = goal.translation, goal.rotation
         rng = np.random.default_rng(seed)
-        model, data = self.model, self.data
-        bounded, bidx = self._bounded_v, self._bounded_q
-        lo_b, hi_b = self.lower[bounded], self.upper[bounded]
-        D = damping * np.eye(3 if position_only else 6)
-        # the per-iteration calls, bound once (the loop runs thousands of times per plan; every value computed is
-        # the same as with the plain calls: computeFrameJacobian leaves the frame's placement in data.oMf, equal
-        # to forwardKinematics + updateFramePlacement; the norms are sqrt(x.dot(x)), as np.linalg.norm computes
-        # them; _solve is np.linalg.solve's own LAPACK kernel without its Python checks, the damped matrix being
-        # positive definite: damping > 0; undamped, a singular J Jᵀ raises as np.linalg.solve does)
-        frame_jacobian, LWA, log3, integrate, oMf = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED, pin.log3, \
-            pin.integrate, data.oMf
-        sqrt = math.sqrt
+        mode = "position" if position_only else "pose"
         total, best_err, reason = 0, math.inf, "no convergence"
         for start in range(starts):
             q = (self._neutral.copy() if q0 is None else np.asarray(q0, dtype=float)) if start == 0 \
                 else self.random_configuration(rng)
-            for it in range(max_iter):
-                total += 1
-                J = frame_jacobian(model, data, q, fid, LWA)
-                cur = oMf[fid]
-                R = cur.rotation
-                # error in the world-aligned frame at the end effector: position, rotation
-                e_pos = p_goal - cur.translation
-                e_rot = R @ log3(R.T @ R_goal)
-                pe, re = sqrt(e_pos.dot(e_pos)), sqrt(e_rot.dot(e_rot))
-                if pe < tol and (position_only or re < rot_tol):
-                    if collision_free and self.in_collision(q):
-                        reason = "in collision"
-                        break
-                    return IKResult(q, pe, total, start + 1)
-                if position_only:
-                    J, e = J[:3], e_pos
-                else:
-                    e = np.concatenate([e_pos, e_rot])
-                A = J @ J.T + D
-                dv = J.T @ (_solve(A, e, signature="dd->d") if damping > 0 else np.linalg.solve(A, e))
-                q = integrate(model, q, dv)
-                qb = q[bidx]  # the bounded joints' values are their angles (to_angles is q - 0 for them)
-                if (qb < lo_b).any() or (qb > hi_b).any():
-                    a = self.to_angles(q)
-                    a[bounded] = np.clip(a[bounded], lo_b, hi_b)
-                    q = self.from_angles(a)
-            best_err = min(best_err, pe)
+            r = dls(self.model, self.data, fid, q, goal.translation, goal.rotation, mode=mode, damping=damping,
+                    iters=max_iter, tol=tol, rot_tol=rot_tol, clamp=self._clamp, jacobian="frame")
+            total += r.iterations
+            if r.converged:
+                if not (collision_free and self.in_collision(r.q)):
+                    return IKResult(r.q, r.pe, total, start + 1)
+                reason = "in collision"
+            best_err = min(best_err, r.pe)
         return IKResult(None, best_err, total, starts, reason)
+
+    def _clamp(self, q: np.ndarray) -> np.ndarray:
+        """q with its bounded joints clipped to their limits (through the joint angles, when one is outside)."""
+        bounded = self._bounded_v
+        qb = q[self._bounded_q]  # the bounded joints' values are their angles (to_angles is q - 0 for them)
+        lo_b, hi_b = self.lower[bounded], self.upper[bounded]
+        if (qb < lo_b).any() or (qb > hi_b).any():
+            a = self.to_angles(q)
+            a[bounded] = np.clip(a[bounded], lo_b, hi_b)
+            q = self.from_angles(a)
+        return q
 
     # collisions ------------------------------------------------------------------------------------------------
     @property
     def robot_geometries(self) -> list[str]:
         return [self.geom.geometryObjects[i].name for i in range(self._robot_geoms)]
+
+    def fixed_obstacles(self) -> list[tuple[str, object, np.ndarray]]:
+        """(name, coal shape, 4x4 world pose) of the fixed obstacles: the geometry added after the robot's own,
+        on the universe (not a held tool)."""
+        n = self._robot_geoms
+        return [(g.name, g.geometry, g.placement.homogeneous) for g in list(self.geom.geometryObjects)[n:]
+                if g.parentJoint == 0]
 
     def add_obstacle(self, name: str, shape, pose: np.ndarray) -> None:
         """A fixed obstacle: a coal shape (coal.Box(*size) etc.) at a 4x4 world pose."""
@@ -510,122 +425,12 @@ class RobotModel:
         return out
 
 
-class PairScreen:
-    """The collision pairs of a geometry model that can be in collision: those whose two world axis-aligned
-    boxes come within the largest security margin plus `SLACK` of each other. A fixed geometry's box holds
-    its shape; a moving geometry's is the box, in the world, of the box in its joint's frame that holds every
-    geometry on that joint. Shapes whose boxes are farther apart than that are farther apart than that, so
-    coal reports no collision for them (it reports one below the pair's margin, + 1e-6): checking only the
-    candidates, in the model's pair order, answers every collision query as checking every pair does. Worth
-    it in a scene of many obstacles (a table of 200 tools: ~8000 pairs of which a few dozen are near the arm).
-
-    Boxes of geometries on the universe (fixed obstacles) are computed when `candidates` is given a new
-    `fixed_key` (RobotModel.placement_version counts their moves); the joints' at every call, from `data`'s
-    joint placements (updateGeometryPlacements must have run for the configuration, on that data)."""
-
-    SLACK = 1e-3  # m beyond the margin
-    MIN_PAIRS = 1500  # below this many pairs pinocchio's own loop over every pair is as fast
-
-    def __init__(self, geom, margins) -> None:
-        objs = geom.geometryObjects
-        n = len(objs)
-        corners = np.array([[(b >> 2) & 1, (b >> 1) & 1, b & 1] for b in range(8)], dtype=float)
-        self.centre = np.zeros((n, 3))  # each geometry's local box: centre and half extents in its frame
-        self.half = np.zeros((n, 3))
-        per_joint: dict[int, list[np.ndarray]] = {}
-        for i, g in enumerate(objs):
-            shape = g.geometry
-            shape.computeLocalAABB()
-            lo, hi = np.asarray(shape.aabb_local.min_, float), np.asarray(shape.aabb_local.max_, float)
-            self.centre[i], self.half[i] = (lo + hi) / 2, (hi - lo) / 2
-            if g.parentJoint != 0:  # the box's corners in the joint's frame
-                P = g.placement
-                per_joint.setdefault(int(g.parentJoint), []).append((lo + corners * (hi - lo)) @ P.rotation.T
-                                                                    + P.translation)
-        self.joints = sorted(per_joint)
-        row = {j: k for k, j in enumerate(self.joints)}
-        pts = [np.concatenate(per_joint[j]) for j in self.joints]
-        self.j_centre = np.array([(p.min(axis=0) + p.max(axis=0)) / 2 for p in pts]).reshape(-1, 3)
-        self.j_half = np.array([(p.max(axis=0) - p.min(axis=0)) / 2 for p in pts]).reshape(-1, 3)
-        self.fixed = np.array([i for i in range(n) if objs[i].parentJoint == 0], dtype=int)
-        joint_of = np.array([int(g.parentJoint) for g in objs], dtype=int)
-        pairs = np.array([(cp.first, cp.second) for cp in geom.collisionPairs], dtype=int).reshape(-1, 2)
-        a, b = pairs[:, 0], pairs[:, 1]
-        # each pair as (a moving member's joint row, the other member): its test is one entry of a joints x
-        # geometries table; the other member moving too: its joint's box stands for it (rows after the fixed)
-        swap = joint_of[a] == 0
-        m_, o_ = np.where(swap, b, a), np.where(swap, a, b)
-        self.static = joint_of[m_] == 0  # neither member moves
-        self.p_row = np.array([row.get(int(joint_of[i]), 0) for i in m_], dtype=int)
-        self.p_col = np.where(joint_of[o_] == 0, np.searchsorted(self.fixed, o_),
-                              len(self.fixed) + np.array([row.get(int(joint_of[i]), 0) for i in o_], dtype=int))
-        self.p_a, self.p_b = a, b
-        # the moving pairs grouped by their table entry (entry -> its pairs, in order): a query gathers the pairs
-        # of the few entries that are near instead of testing every pair
-        ncol = len(self.fixed) + len(self.joints)
-        cell = np.where(self.static, -1, self.p_row * ncol + self.p_col)
-        self._order = np.argsort(cell, kind="stable")
-        cells = cell[self._order]
-        self._start = np.searchsorted(cells, np.arange(len(self.joints) * ncol), "left")
-        self._end = np.searchsorted(cells, np.arange(len(self.joints) * ncol), "right")
-        self.reach = (float(np.max(margins)) if len(margins) else 0.0) + self.SLACK
-        self.lo = np.zeros((len(self.fixed) + len(self.joints), 3))  # fixed geometries, then joints
-        self.hi = np.zeros_like(self.lo)
-        self.static_near = np.zeros(len(pairs), bool)
-        self.fixed_key = None
-
-    @staticmethod
-    def _box(R: np.ndarray, t: np.ndarray, centre: np.ndarray, half: np.ndarray):
-        c = np.einsum("kij,kj->ki", R, centre) + t
-        h = np.einsum("kij,kj->ki", np.abs(R), half)
-        return c - h, c + h
-
-    def candidates(self, gdata, fixed_key=None, data=None) -> list[int]:
-        """The indices of the pairs that can be in collision, in order."""
-        nf = len(self.fixed)
-        if fixed_key is None or fixed_key != self.fixed_key:
-            if nf:
-                oMg = gdata.oMg
-                Ms = [oMg[i] for i in self.fixed.tolist()]
-                R = np.array([M.rotation for M in Ms])
-                t = np.array([M.translation for M in Ms])
-                self.lo[:nf], self.hi[:nf] = self._box(R, t, self.centre[self.fixed], self.half[self.fixed])
-            if self.static.any():
-                a, b = self.p_a[self.static], self.p_b[self.static]
-                lo_g, hi_g = self._geom_boxes(gdata, np.union1d(a, b))
-                r = self.reach
-                self.static_near[self.static] = np.all((lo_g[a] <= hi_g[b] + r) & (lo_g[b] <= hi_g[a] + r), axis=1)
-            self.fixed_key = fixed_key
-        if self.joints:
-            oMi = data.oMi
-            Ms = [oMi[j] for j in self.joints]
-            R = np.array([M.rotation for M in Ms])
-            t = np.array([M.translation for M in Ms])
-            self.lo[nf:], self.hi[nf:] = self._box(R, t, self.j_centre, self.j_half)
-        r = self.reach
-        lo_j, hi_j = self.lo[nf:], self.hi[nf:]
-        table = np.all((lo_j[:, None, :] <= self.hi[None, :, :] + r) & (self.lo[None, :, :] <= hi_j[:, None, :] + r),
-                       axis=2)  # joints x (fixed geometries, joints)
-        cells = np.flatnonzero(table.ravel()).tolist()
-        start, end, order = self._start, self._end, self._order
-        parts = [order[start[c]:end[c]] for c in cells if end[c] > start[c]]
-        if self.static.any():
-            parts.append(np.flatnonzero(self.static_near))
-        if not parts:
-            return []
-        return np.sort(np.concatenate(parts)).tolist()
-
-    def _geom_boxes(self, gdata, ids: np.ndarray):
-        n = len(self.centre)
-        lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
-        oMg = gdata.oMg
-        Ms = [oMg[i] for i in ids.tolist()]
-        R = np.array([M.rotation for M in Ms]).reshape(-1, 3, 3)
-        t = np.array([M.translation for M in Ms]).reshape(-1, 3)
-        lo[ids], hi[ids] = self._box(R, t, self.centre[ids], self.half[ids])
-        return lo, hi
-
-
+def boxes_from_scene(scene) -> Iterable[tuple[str, tuple[float, float, float], np.ndarray]]:
+    """(name, size, pose) of the scene's box obstacles."""
+    from affpddl.model.scene import Box
+    for ob in scene.obstacles.values():
+        if isinstance(ob.shape, Box):
+            yield ob.name, ob.shape.size, pose_matrix(ob.pose.position, ob.pose.orientation)
 def _tf(m: pin.SE3) -> "coal.Transform3s":
     try:
         return coal.Transform3s(m.rotation, m.translation)
@@ -633,9 +438,3 @@ def _tf(m: pin.SE3) -> "coal.Transform3s":
         return coal.Transform3f(m.rotation, m.translation)
 
 
-def boxes_from_scene(scene) -> Iterable[tuple[str, tuple[float, float, float], np.ndarray]]:
-    """(name, size, pose) of the scene's box obstacles."""
-    from affpddl.model.scene import Box
-    for ob in scene.obstacles.values():
-        if isinstance(ob.shape, Box):
-            yield ob.name, ob.shape.size, pose_matrix(ob.pose.position, ob.pose.orientation)
