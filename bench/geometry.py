@@ -329,7 +329,7 @@ def evaluator_rows(repeat_heavy: bool = True) -> list[tuple[str, Callable, Calla
     from affpddl.frontend import load
     from affpddl.planner.expansion import Act, Expander
     from affpddl.model.state import State
-    from affpddl.semattach.geometric import GeometricBackend
+    from affpddl.semattach.backend import GeometricBackend
 
     task = load(SCENE_DOMAIN, SCENE_PROBLEM)
     backend = GeometricBackend(task.problem.scene, SCENE_PROBLEM.parent, focus=("can",))

@@ -67,16 +67,16 @@ TARGET_EVALUATOR = 1.5
 TIMED = [
     ("load", "affpddl.cli", "load", "function"),
     ("render", "affpddl.cli", "_render_semantic", "function"),
-    ("backend", "affpddl.semattach.geometric", "GeometricBackend.__init__", "function"),
+    ("backend", "affpddl.semattach.backend", "GeometricBackend.__init__", "function"),
     ("world", "affpddl.semattach.world", "World.from_scene", "classmethod"),
     ("robot model", "affpddl.semattach.kinematics", "RobotModel.__init__", "function"),
     ("add_obstacle", "affpddl.semattach.kinematics", "RobotModel.add_obstacle", "function"),
     ("solve", "affpddl.planner.expansion", "Expander.solve", "function"),
-    ("evaluate", "affpddl.semattach.geometric", "GeometricBackend.evaluate", "function"),
-    ("sample", "affpddl.semattach.geometric", "GeometricBackend.sample", "function"),
-    ("tool_in_hand", "affpddl.semattach.geometric", "GeometricBackend.tool_in_hand", "function"),
-    ("_proto_key", "affpddl.semattach.geometric", "GeometricBackend._proto_key", "function"),
-    ("prototype_targets", "affpddl.semattach.geometric", "GeometricBackend.prototype_targets", "function"),
+    ("evaluate", "affpddl.semattach.backend", "GeometricBackend.evaluate", "function"),
+    ("sample", "affpddl.semattach.backend", "GeometricBackend.sample", "function"),
+    ("tool_in_hand", "affpddl.semattach.backend", "GeometricBackend.tool_in_hand", "function"),
+    ("_proto_key", "affpddl.semattach.backend", "GeometricBackend._proto_key", "function"),
+    ("prototype_targets", "affpddl.semattach.backend", "GeometricBackend.prototype_targets", "function"),
     ("augment.prototype", "affpddl.semattach.prototype", "prototype", "function"),
     ("augment.judge", "affpddl.semattach.judge", "judge", "function"),
     ("augment.grasp_poses", "affpddl.semattach.grasps", "grasp_poses", "function"),
@@ -267,7 +267,7 @@ def no_plan_reason(err: str) -> str:
 
 
 PLAN_MODULES = ("affpddl.cli", "affpddl.planner.expansion", "affpddl.semattach.interface",
-                "affpddl.semattach.geometric", "affpddl.semattach.prototype", "affpddl.semattach.judge",
+                "affpddl.semattach.backend", "affpddl.semattach.prototype", "affpddl.semattach.judge",
                 "affpddl.semattach.grasps", "affpddl.semattach.shapes.predicates",
                 "affpddl.bt.xml")
 

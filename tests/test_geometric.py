@@ -14,7 +14,7 @@ import pytest
 
 from affpddl.frontend import load
 from affpddl.model.state import State
-from affpddl.semattach.geometric import GeometricBackend
+from affpddl.semattach.backend import GeometricBackend
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"

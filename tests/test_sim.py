@@ -280,7 +280,7 @@ def test_the_motion_checks_bound_a_held_tool_and_keep_it_off_the_robot(model):
     reach checks (tool against obstacles only) do not see."""
     import coal
 
-    from affpddl.semattach.motion import Collisions, lever_arms
+    from affpddl.semattach.motions import Collisions, lever_arms
 
     rng = np.random.default_rng(1)
     bare = lever_arms(model)

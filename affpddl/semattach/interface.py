@@ -9,13 +9,12 @@
 is a function `fn(args, state) -> bool` (predicate) or
 `fn(entity, params, state) -> list` (relation); it is imported only when the
 user allows it (`--allow-code`), with the domain file's folder on the import
-path.  The built-in geometric evaluators (affpddl.semattach.geometric) plug
+path.  The built-in geometric evaluators (affpddl.semattach.backend) plug
 into the same calls; `backend_for` combines both for a task.
 """
 
 from __future__ import annotations
 
-import functools
 import importlib
 import sys
 from pathlib import Path
@@ -101,12 +100,12 @@ def backend_for(domain: m.Domain, problem: m.Problem, domain_file: str | Path, p
     """The backend a task needs: its Python evaluators (only with `allow_code`) and, when it binds a
     built-in evaluator, the geometric backend over the problem's scene (meshes relative to the problem).
     `ignore_collisions` (a diagnostic, `affpddl simulate --ignore-collisions`): a held tool has no collision
-    geometry in the backend's model (`tool_collisions_ignored`)."""
+    geometry in the backend's model (`Hand(..., collisions=False)`, affpddl.semattach.hand)."""
     python = python_backend(domain, domain_file, allow_code)
     builtin = [a for a in domain.attachments.values() if not a.is_python]
     if not builtin:
         return python
-    from affpddl.semattach.geometric import GeometricBackend
+    from affpddl.semattach.backend import GeometricBackend
     from affpddl.semattach.world import GeometryError
 
     scene = problem.scene
@@ -119,28 +118,8 @@ def backend_for(domain: m.Domain, problem: m.Problem, domain_file: str | Path, p
         )])
     try:
         focus = tuple(dict.fromkeys(a for atom in m.atoms_of(problem.goal) for a in atom.args))
-        geometric = (tool_collisions_ignored() if ignore_collisions else GeometricBackend)(
-            scene, Path(problem_file).resolve().parent, focus=focus)
+        geometric = GeometricBackend(scene, Path(problem_file).resolve().parent, focus=focus,
+                                     tool_collisions=not ignore_collisions)
     except GeometryError as exc:
         raise DiagnosticError([Diagnostic(Severity.ERROR, exc.span or problem.span, exc.message)]) from None
     return CompositeBackend(python, geometric)
-
-
-
-@functools.lru_cache(maxsize=None)
-def tool_collisions_ignored():
-    """The geometric backend's class with a held tool's collisions ignored: a diagnostic, to let physics decide
-    what the planner's model would reject.  The tool is still judged against the prototype, grasped and used
-    with the same grasp and contact frames, but its body is never attached to the arm's collision model, so no
-    reach, stroke or path check sees it (the arm's own links still avoid every obstacle, and the bare gripper
-    still cannot pass a slot it would not fit).  The plans it gives, run in simulation (the executor's checks
-    use the same model), move the tool wherever the arm can go: whether the tool passes is left to physics.
-    (`GeometricBackend.relaxed_view`, which ignores every collision, is no use for this: without collisions
-    the bare gripper reaches through a barrier and no tool is needed.)"""
-    from affpddl.semattach.geometric import GeometricBackend
-
-    class ToolCollisionsIgnored(GeometricBackend):
-        def _with_tool(self, tool, state, mode=None) -> None:
-            super()._with_tool(None, None)  # nothing attached: the held tool is invisible to collision checks
-
-    return ToolCollisionsIgnored

@@ -55,9 +55,10 @@ from affpddl.bt.btcpp import run_in_btcpp
 from affpddl.model import model as m
 from affpddl.planner.expansion import Act, Expander
 from affpddl.model.state import State
-from affpddl.semattach.geometric import (BOUNDEDNESS, ENGAGE_GAP, GRASP, POSE, PULL, PUSH, GeometricBackend,
-                                         HeldTool, frame_along)
-from affpddl.semattach.motion import Collisions, plan_path
+from affpddl.semattach.backend import GeometricBackend
+from affpddl.semattach.contract import BOUNDEDNESS, GRASP, POSE, PULL, PUSH
+from affpddl.semattach.hand import HeldTool
+from affpddl.semattach.motions import ENGAGE_GAP, Collisions, Motion, execute, frame_along, plan
 
 FALSE = "false"  # the boundedness of a body nobody holds, and of an empty hand
 CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
@@ -106,7 +107,7 @@ class Executor:
         self.to_sim = [model_joints.index(j) for j in sim.arm_joints]
         self.to_model = [tuple(sim.arm_joints).index(j) for j in model_joints]
         self.backend.pinned.clear()  # nothing is in the hand yet
-        self.grasps: dict = {}  # tool -> the grasp it was taken with (augment.Grasp)
+        self.grasps: dict = {}  # tool -> the grasp it was taken with (grasps.Grasp)
         self.home = self._home()
         self.sim.set_arm(self.angles(self.home))
         self.sim.settle(0.5)
@@ -137,11 +138,11 @@ class Executor:
 
     def go(self, q, allowed=()) -> bool:
         """Move to q along a collision-free joint-space path of the model (RRT-Connect), with physics."""
-        path = plan_path(self.robot, self.q_now(), q)
-        if path is None:
+        motion = plan(self.robot, self.q_now(), q)
+        if motion is None:
             self.sim.last_failure = "no collision-free path for the arm"
             return False
-        return self.sim.move_arm([self.angles(x) for x in path[1:]], allowed=allowed)
+        return execute(motion, self.sim, self.angles, allowed=allowed)
 
     def line(self, pose: np.ndarray, *, check: bool = True, allowed=(), speed: float = 0.08) -> bool:
         """A Cartesian line of the gripper to pose, checked in the model (with a held tool against the robot
@@ -219,7 +220,7 @@ class Executor:
             return False
         mode = following if following in held.grasps else next(iter(held.grasps))
         g = held.grasps[mode]
-        self.backend._with_tool(None, None)
+        self.backend.hand.empty()
         self.backend.place(state, ignore=(tool,))
         if not self.go(g.q_pre):
             return False
@@ -253,7 +254,7 @@ class Executor:
                 if np.allclose(v.T_tool_in_gripper, g.T_tool_in_gripper, atol=1e-9)]
         self.backend.pinned[tool] = HeldTool(tool, {k: held.grasps[k] for k in same},
                                              {k: held.contacts[k] for k in same if k in held.contacts})
-        self.backend._shared["attached"] = None  # attach the pinned grasp's geometry on the next check
+        self.backend.hand.refresh()  # attach the pinned grasp's geometry on the next check
 
     def _lift(self, pose: np.ndarray) -> bool:
         """Straight up from pose by LIFT, or less where the arm's reach ends below that."""
@@ -310,14 +311,14 @@ class Executor:
             for k, (target, pose, line) in enumerate(order):
                 if rrt and k >= RRT_TRIES:
                     break
-                path = self._path_to(target, pose, rrt)
-                if path is None:
+                motion = self._path_to(target, pose, rrt)
+                if motion is None:
                     continue
-                if line is None:  # the path goes into G itself
+                if line is None:  # the motion goes into G itself
                     if take is not None:
                         self.sim.reach_around(take)
-                    return self.sim.move_arm([self.angles(x) for x in path[1:]])
-                if not self.sim.move_arm([self.angles(x) for x in path[1:]]):
+                    return execute(motion, self.sim, self.angles)
+                if not execute(motion, self.sim, self.angles):
                     return False
                 if take is not None:
                     self.sim.reach_around(take)
@@ -325,20 +326,20 @@ class Executor:
         self.sim.last_failure = "no collision-free path to an approach pose"
         return False
 
-    def _path_to(self, q, pose: np.ndarray, rrt: bool = True):
-        """A collision-free joint-space path from here to q (the arm at `pose`): unless `rrt`, a straight
+    def _path_to(self, q, pose: np.ndarray, rrt: bool = True) -> Motion | None:
+        """A collision-free joint-space motion from here to q (the arm at `pose`): unless `rrt`, a straight
         segment, or two through a carrying pose CARRY above it; with `rrt`, RRT-Connect (RRT_ITERATIONS)."""
         if rrt:
-            return plan_path(self.robot, self.q_now(), q, iterations=RRT_ITERATIONS)
-        path = plan_path(self.robot, self.q_now(), q, iterations=0)
-        if path is None:
+            return plan(self.robot, self.q_now(), q, iterations=RRT_ITERATIONS)
+        motion = plan(self.robot, self.q_now(), q, iterations=0)
+        if motion is None:
             above = pose.copy()
             above[2, 3] += CARRY
             up = self.robot.ik(above, q, collision_free=True)
-            first = plan_path(self.robot, self.q_now(), up.q, iterations=0) if up.success else None
-            second = plan_path(self.robot, up.q, q, iterations=0) if first is not None else None
-            path = first + second[1:] if second is not None else None
-        return path
+            first = plan(self.robot, self.q_now(), up.q, iterations=0) if up.success else None
+            second = plan(self.robot, up.q, q, iterations=0) if first is not None else None
+            motion = first.then(second) if second is not None else None
+        return motion
 
     def release(self, body: str, state: State) -> bool:
         """Let go of the body: a tool is first put back where it was taken from (`_put_back`), where the
@@ -365,7 +366,7 @@ class Executor:
         self.backend.place(state)
         if self.backend.world.collides(tool, self.backend.base_poses[tool], self.backend.poses(state)):
             return False
-        self.backend._with_tool(tool, state)
+        self.backend.hold(tool, state)
         above = g.pick.copy()
         above[2, 3] += LIFT
         res = self.robot.ik(above, g.q_pre if g.q_pre is not None else self.q_now(), collision_free=True)
@@ -388,7 +389,7 @@ class Executor:
             if not self._stroke_once(body, target, state, mode):
                 return attempt > 0  # a later stroke: the first moved the body, the tree's conditions judge it
             state = self.observed(state)
-            if self.backend._object_at_pose(body, target, state):
+            if self.backend.object_at_pose(body, target, state):
                 return True
         return True
 
@@ -490,7 +491,7 @@ class Executor:
             q, C, F = sol
             yield q, C, F, F @ np.linalg.inv(C), None, along(F)
         tool = self.backend.held_tool(robot, state)
-        self.backend._with_tool(tool, state, mode)
+        self.backend.hold(tool, state, mode)
         contacts = self.backend.end_effector_contacts(robot, state, mode)
         frames = self.backend.engage_frames(body, state, mode, [u])
         tried = 0

@@ -45,9 +45,7 @@ def planning_overlays(backend, result, domain) -> list:
     for name, region in backend.world.regions.items():
         items.append(_region_box(region))
         items.append(Label(region.centre, name, BLUE))
-    for key, proto in list(backend._memo.items()):
-        if not (isinstance(key, tuple) and key and key[0] == "proto") or proto is None:
-            continue
+    for proto in backend.prototypes():
         T = np.asarray(proto.farthest.target, dtype=float)
         tip = T[:3, 3]
         start = tip - T[:3, 0] * proto.needed

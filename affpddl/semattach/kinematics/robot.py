@@ -327,6 +327,11 @@ class RobotModel:
         self.geometry_version += 1
         self._rebuild()
 
+    @property
+    def attached_ids(self) -> list[int]:
+        """Geometry ids of the attached pieces (a held tool), in the order attached."""
+        return list(self._attached)
+
     def detach(self) -> None:
         if not self._attached:
             return

@@ -1,0 +1,194 @@
+"""The Augment operator on the backend's scene (thesis §5.1): the targets a tool must reach (the thesis's P), the
+prototype of each stroke mode (prototype.py), every tool judged against it from its shape (judge.py) and held by a
+reachable grasp where it lies (grasps.py): `tool_in_hand`.  `ToolUse` is mixed into `GeometricBackend`
+(backend.py), whose scene, state and memo it reads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from affpddl.model.state import State
+
+from .contract import CONTACT, PULL, PUSH
+from .hand import HeldTool
+from .motions import PITCHES, frame_along
+from .shapes.parts import oriented_extents
+
+PROTOTYPE_PITCHES = (1, 2, 0)  # the order in which the prototype tries them (indices into PITCHES)
+
+
+class ToolUse:
+    """The Augment queries of `GeometricBackend` (a mixin: it reads the backend's world, robot, state and memo)."""
+
+    def describe(self, tool: str):
+        """The tool's shape descriptor, from its geometry alone (cached by geometry)."""
+        from affpddl.semattach.shapes.predicates import describe_tool
+
+        solid = self.world.solids[tool]
+        return describe_tool(solid.mesh)
+
+    def prototype_targets(self, mode: str) -> list[list[np.ndarray]]:
+        """The poses the prototype must reach (the thesis's P), one set per pitch (PITCHES): for each of the
+        task's bodies (the goal's), its engage frame for its first motion in this mode, and for each region
+        the contact behind the body arriving there; both at the body's middle height."""
+        sets: list[list[np.ndarray]] = [[] for _ in PITCHES]
+        state = self._task_state
+        if state is None:
+            return []
+        key = ("targets", mode)  # fixed by the task state and the base poses (rebase clears the memo)
+        if key in self._memo:
+            return self._memo[key]
+        for k, pitch in enumerate(PITCHES):
+            for body in self.focus:
+                if self.is_held(body, state):
+                    continue
+                T = self.pose_of(body, state)
+                motions = self.motions(body, state, mode)
+                if not motions:
+                    continue  # this mode moves the body nowhere the task wants it
+                direction = motions[0]
+                c = self._middle_contact(body, T, direction)
+                x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+                sets[k].append(frame_along(c, x))
+            for name in self.world.regions:
+                point = self.pose_point(name)
+                arriving, direction = self.arrivals(point, state, mode)[0]
+                if arriving is None or (float(direction @ self.radial(point)) > 0) != (mode == PUSH):
+                    continue  # no body of the task can arrive there in this mode
+                T = self.pose_of(arriving, state).copy()
+                T[:2, 3] = point[:2]
+                c = self._middle_contact(arriving, T, direction)
+                x = direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+                sets[k].append(frame_along(c, x))
+        self._memo[key] = [ts for ts in sets if ts]
+        return self._memo[key]
+
+    def prototype(self, mode: str):
+        """The tool prototype for a mode (Algorithm 1): the least added length over the variants."""
+        from affpddl.semattach.prototype import prototype
+
+        targets = self.prototype_targets(mode)
+        key = self._proto_key(mode, targets)
+        if not targets:
+            return None
+        if key in self._memo:
+            return self._memo[key]
+        self.hold(None, None)
+        best = None
+        for k in PROTOTYPE_PITCHES:  # the least demanding variant: a tool needs to fit one way of reaching
+            if k >= len(targets):
+                continue
+            # the added link must clear the environment (obstacles), not the movable bodies (the thesis:
+            # "the collision depth between the augmented tool and the environment")
+            proto = prototype(self.robot, targets[k], contact=CONTACT[mode], exclude=self._body_pieces())
+            if best is None or (proto.converged, -proto.needed) > (best.converged, -best.needed):
+                best = proto
+        self._memo[key] = best
+        if best is not None:
+            self._note(f"tool prototype for {mode}: " + "; ".join(best.reasons))
+        return best
+
+    def _proto_key(self, mode: str, targets=None) -> tuple:
+        targets = self.prototype_targets(mode) if targets is None else targets
+        return ("proto", mode, tuple(tuple(np.round(T, 4).ravel()) for ts in targets for T in ts))
+
+    def _body_pieces(self) -> tuple[str, ...]:
+        return tuple(self.robot.geom.geometryObjects[gid].name for body in self.world.bodies
+                     for gid, _ in self._pieces[body])
+
+    def tool_in_hand(self, tool: str, state: State | None) -> HeldTool | None:
+        """How the tool is held for each mode (Augment): the prototype of the mode, the tool judged against it
+        from its geometry, and the first use with a reachable grasp of the tool where it lies.  None: no mode."""
+        from affpddl.semattach.judge import judge
+        from affpddl.semattach.grasps import grasp_poses, tip_frame
+
+        if tool in self.pinned and state is not None and self.is_held(tool, state):
+            return self.pinned[tool]
+        solid = self.world.solids[tool]
+        where = self.pose_of(tool, state) if state is not None else self.base_poses[tool]
+        key = ("held", tool, tuple(np.round(where, 4).ravel()),
+               tuple(self._proto_key(m) for m in (PUSH, PULL)))
+        if key in self._memo:
+            return self._memo[key]
+        held = HeldTool(tool, {}, {})
+        uses_of: dict[str, list] = {}  # mode -> the tool's usable ways for it, best first
+        needed: dict[str, float] = {}  # mode -> the added length its prototype asks for
+        rigid = {"true": True, "false": False}.get(str(solid.properties.get("rigidity", "")).lower())
+        extent = max(oriented_extents(solid.mesh))  # memoised by the mesh's geometry
+        for mode in (PUSH, PULL):
+            proto = self.prototype(mode)
+            if proto is None:
+                continue
+            # cheap screens before any shape analysis: not rigid, or shorter than the lever the prototype needs
+            if rigid is False:
+                self._note(f"{tool} for {mode}: rejected: not rigid (given), the prototype is rigid")
+                continue
+            if extent < proto.lever:
+                self._note(f"{tool} for {mode}: rejected: too short: {extent:.3f} m long in all, the prototype "
+                           f"needs {proto.lever:.3f} m from a grasp to the contact")
+                continue
+            descriptor = self.describe(tool)
+            verdict = judge(descriptor, proto, rigid=rigid, mesh=solid.mesh)
+            self._note(f"{tool} for {mode}: " + "; ".join(verdict.reasons))
+            if not verdict.accepted:
+                continue
+            uses_of[mode], needed[mode] = list(verdict.uses), proto.needed
+            self.hold(None, None)
+            if state is not None:
+                self.place(state, ignore=(tool,))
+            for use in verdict.uses:
+                grasps = grasp_poses(descriptor, solid.mesh, use, where, robot=self.robot,
+                                             exclude=tuple(f"{tool}#{k}" for k in range(len(solid.pieces))))
+                grasp = next((g for g in grasps if g.reachable), None)
+                if grasp is not None:
+                    held.grasps[mode] = grasp
+                    held.contacts[mode] = [tip_frame(grasp)]
+                    self._note(f"{tool} for {mode}: grasp at {_fmt(grasp.grasp_point)} ({grasp.approach}), "
+                               f"contact {use.contact} at {_fmt(use.point)}, lever {grasp.lever:.3f} m")
+                    break
+            else:
+                self._note(f"{tool} for {mode}: no use has a reachable grasp where it lies")
+        self._one_hold(tool, held, uses_of, needed)
+        self._memo[key] = held if held.grasps else None
+        return self._memo[key]
+
+    def _one_hold(self, tool: str, held: HeldTool, uses_of: dict[str, list], needed: dict[str, float]) -> None:
+        """Hold the tool one way for every mode where that hold serves them all: the grasp of the mode whose
+        prototype asks the most of a tool (ties: push) is kept for another mode when one of that mode's uses
+        admits it (the same hold and axis, the grasp point inside its grasp segment, a lever long enough):
+        the tool is not regrasped between strokes, a different part of it makes the contact (the thesis's
+        claw pulls, the back of the same hammer's head pushes)."""
+        from affpddl.semattach.grasps import tip_frame
+
+        if len(held.grasps) < 2:
+            return
+        first = max(held.grasps, key=lambda m: needed.get(m, 0.0))
+        g = held.grasps[first]
+        for other in [m for m in held.grasps if m != first]:
+            for use in uses_of.get(other, []):
+                ax = np.asarray(use.axis, dtype=float)
+                if use.hold != g.hold or float(ax @ np.asarray(g.use.axis, dtype=float)) < 1.0 - 1e-6:
+                    continue
+                t = float(np.asarray(g.grasp_point, dtype=float) @ ax)
+                lo, hi = sorted(float(np.asarray(p, dtype=float) @ ax) for p in use.grasp_segment)
+                lever = float(np.asarray(use.point, dtype=float) @ ax) - t
+                if not lo - 1e-6 <= t <= hi + 1e-6 or lever < use.need - 1e-9:
+                    continue
+                shared = dataclasses.replace(g, use=use, lever=lever, tip_in_gripper=None)
+                shared = dataclasses.replace(shared, tip_in_gripper=tip_frame(shared))
+                held.grasps[other], held.contacts[other] = shared, [shared.tip_in_gripper]
+                self._note(f"{tool} for {other}: held as for {first} (grasp at {_fmt(g.grasp_point)}), contact "
+                           f"{use.contact} at {_fmt(use.point)}, lever {lever:.3f} m")
+                break
+
+    def prototypes(self) -> list:
+        """The prototypes computed so far (one per stroke mode and set of targets), in the order computed."""
+        return [p for k, p in self._memo.items() if isinstance(k, tuple) and k and k[0] == "proto" and p is not None]
+
+
+def _fmt(p) -> str:
+    return "(" + ", ".join(f"{float(v):.3f}" for v in p) + ")"
