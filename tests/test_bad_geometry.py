@@ -322,19 +322,19 @@ def test_the_face_limit_is_read_from_the_file_before_loading_it(fmt, tmp_path, m
     """STL (binary and ASCII), OBJ, PLY and OFF files over the limit are refused without trimesh loading them;
     another format (GLB) is loaded first, then refused the same way."""
     from affpddl.frontend import load
-    from affpddl.semattach import world as w
+    from affpddl.semattach import meshes, world as w
 
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.04)  # 320 faces
     suffix = "stl" if fmt == "stl_ascii" else fmt
     mesh = tmp_path / f"ball.{suffix}"
     data = sphere.export(file_type=fmt)
     mesh.write_bytes(data.encode() if isinstance(data, str) else data)
-    assert w._face_count(mesh) == (None if fmt == "glb" else 320)
+    assert meshes._face_count(mesh) == (None if fmt == "glb" else 320)
     scene = load(DOMAIN, write_scene(tmp_path, "ball", body=mesh_body(mesh.name))).problem.scene
     loads = []
     real_load = trimesh.load
     monkeypatch.setattr(w.trimesh, "load", lambda *a, **k: loads.append(a) or real_load(*a, **k))
-    monkeypatch.setattr(w, "_can_simplify", lambda: False)
+    monkeypatch.setattr(meshes, "_can_simplify", lambda: False)
     with pytest.raises(w.GeometryError) as err:
         w.World.from_scene(scene, max_faces=300)
     assert err.value.message.startswith(f"mesh file '{mesh}' has 320 faces, more than the limit of 300; simplify it")

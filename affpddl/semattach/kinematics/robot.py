@@ -136,7 +136,7 @@ class RobotModel:
 
         A URDF that cannot be used (a URDFError) and a base pose that is not finite or beyond
         `world.MAX_COORDINATE` are a `world.GeometryError` at the robot's scene entry."""
-        from affpddl.semattach.world import MAX_COORDINATE, GeometryError
+        from affpddl.semattach.solids import MAX_COORDINATE, GeometryError
 
         values = (*robot.base.position, *robot.base.orientation)
         if not all(math.isfinite(float(v)) for v in values) or max(map(abs, robot.base.position)) > MAX_COORDINATE:
