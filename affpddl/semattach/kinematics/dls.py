@@ -16,6 +16,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.linalg._umath_linalg import solve1 as _solve  # the kernel of np.linalg.solve (one rhs)
 
+try:  # np.clip's ufunc, without its Python dispatch (the loop clips every iteration)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - numpy < 2
+    from numpy.core.umath import clip as _clip
+
 
 class DLS(NamedTuple):
     """What one `dls` run reached: the best configuration (least ``pe² + (w_rot·ang)²``) and its errors, the last
@@ -33,16 +38,17 @@ class DLS(NamedTuple):
 
 def dls(model, data, frame: int, q: np.ndarray, p_goal: np.ndarray, R_goal: np.ndarray, *, mode: str = "pose",
         w_rot: float = 1.0, damping: float = 1e-2, iters: int = 100, tol: float = 1e-4, rot_tol: float = 1e-3,
-        stall: bool = False, clamp: Callable[[np.ndarray], np.ndarray] | None = None,
-        jacobian: str = "joints") -> DLS:
+        stall: bool = False, bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        clamp: Callable[[np.ndarray], np.ndarray] | None = None, jacobian: str = "joints") -> DLS:
     """Damped least squares of `frame` from q toward the world pose (p_goal, R_goal): the kernel of every IK.
 
     Each iteration evaluates the error at q — position ``p_goal - p``; rotation, by `mode`: 'pose' the whole
     rotation (``R log3(Rᵀ R_goal)``), 'axis' / 'zaxis' only the frame's x / z axis onto the goal's (rotation about
     it free: the Jacobian's rotation rows lose that component), 'position' none — stops when the position error
     is below `tol` and the rotation error below `rot_tol`, and otherwise steps ``dv = Jᵀ (J Jᵀ + damping·I)⁻¹ e``
-    (rotation rows and error weighted by `w_rot`), ``q ← integrate(q, dv)``, ``q ← clamp(q)`` (the caller's
-    joint limits; None: none).  `stall`: also stop when, over 10 iterations, the best error has improved by less
+    (rotation rows and error weighted by `w_rot`), ``q ← integrate(q, dv)``, then the caller's joint limits:
+    `bounds` (indices into q, lower, upper) clips those entries, `clamp(q)` returns q kept within them by any
+    other rule (None: not applied).  `stall`: also stop when, over 10 iterations, the best error has improved by less
     than 2 %.  `jacobian`: "joints" (computeJointJacobians, then the frame's) or "frame" (computeFrameJacobian:
     the frame's support only); the two agree to rounding (~1e-16), each caller keeps the one its answers were
     measured with.  The frame's placement is read from `data` after the Jacobian (both routines leave it there).
@@ -54,6 +60,9 @@ def dls(model, data, frame: int, q: np.ndarray, p_goal: np.ndarray, R_goal: np.n
     position = mode == "position"
     g0, g1, g2 = (float(x) for x in R_goal[:, col])
     w = w_rot
+    weighted = w != 1.0  # a weight of 1 changes nothing: no multiplications
+    if bounds is not None:
+        bidx, blo, bhi = bounds
     D = damping * np.eye(3 if position else 6)
     positive = damping > 0
     best_f, best = math.inf, (q, math.inf, math.inf)
@@ -112,12 +121,15 @@ def dls(model, data, frame: int, q: np.ndarray, p_goal: np.ndarray, R_goal: np.n
                 Jr = J[3:]
                 a = R[:, col]
                 Jr -= a[:, None] * (a @ Jr)
-            J[3:] *= w
-            e[3:] *= w
+            if weighted:
+                J[3:] *= w
+                e[3:] *= w
             rhs = e
         A = J @ J.T + D
         dv = J.T @ (_solve(A, rhs, signature="dd->d") if positive else np.linalg.solve(A, rhs))
         q = integrate(model, q, dv)
+        if bounds is not None:
+            q[bidx] = _clip(q[bidx], blo, bhi)
         if clamp is not None:
             q = clamp(q)
     return DLS(best[0], best[1], best[2], q, pe, ang, converged, n)

@@ -20,11 +20,6 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 import numpy as np
 import pinocchio as pin
 
-try:  # np.clip's ufunc, without its Python dispatch (the IK loop clips every iteration)
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover - numpy < 2
-    from numpy.core.umath import clip as _clip
-
 from .collisions import PairScreen, SharedCollisions
 from .dls import dls
 from .frames import rx, se3
@@ -68,6 +63,7 @@ class Solver:
         self.bidx = np.array([j.idx_q for j in joints if j.nq == 1], dtype=int)
         self.blo = m.lowerPositionLimit[self.bidx].copy()
         self.bhi = m.upperPositionLimit[self.bidx].copy()
+        self._bounds = (self.bidx, self.blo, self.bhi)  # the bounded joints clipped to their limits (dls)
         self.rng = np.random.default_rng(seed)
         self.w_rot, self.damping = w_rot, damping
         # rolling the gripper about its x: the last joint, when it is a continuous joint about the ee's x
@@ -128,14 +124,9 @@ class Solver:
         st = self.stats
         st.ik_runs += 1
         r = dls(self.m, self.d, self.fid, q, goal.translation, goal.rotation, mode=mode, w_rot=self.w_rot,
-                damping=self.damping, iters=iters, tol=tol, rot_tol=rot_tol, stall=True, clamp=self._clamp)
+                damping=self.damping, iters=iters, tol=tol, rot_tol=rot_tol, stall=True, bounds=self._bounds)
         st.iterations += r.iterations
         return r.q_best, r.pe_best, r.ang_best
-
-    def _clamp(self, q: np.ndarray) -> np.ndarray:
-        bidx = self.bidx
-        q[bidx] = _clip(q[bidx], self.blo, self.bhi)
-        return q
 
     def best_of(self, goal: pin.SE3, seeds: Sequence[np.ndarray], mode: str = "axis", **kw):
         best = None

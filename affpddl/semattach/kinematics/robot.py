@@ -123,6 +123,7 @@ class RobotModel:
                                for j, b in zip(joints, self._bounded)])
         self._bounded_v = np.array(self._bounded)  # per velocity index: the joints with one q entry
         self._bounded_q = np.array([j.idx_q for j in joints if j.nq == 1], dtype=int)
+        self._lo_b, self._hi_b = self.lower[self._bounded_v], self.upper[self._bounded_v]
         self._neutral = self.neutral()
         self._reach_centre, self._reach = self._reach_sphere()
         if self_collision:
@@ -249,9 +250,8 @@ class RobotModel:
 
     def _clamp(self, q: np.ndarray) -> np.ndarray:
         """q with its bounded joints clipped to their limits (through the joint angles, when one is outside)."""
-        bounded = self._bounded_v
+        bounded, lo_b, hi_b = self._bounded_v, self._lo_b, self._hi_b
         qb = q[self._bounded_q]  # the bounded joints' values are their angles (to_angles is q - 0 for them)
-        lo_b, hi_b = self.lower[bounded], self.upper[bounded]
         if (qb < lo_b).any() or (qb > hi_b).any():
             a = self.to_angles(q)
             a[bounded] = np.clip(a[bounded], lo_b, hi_b)
