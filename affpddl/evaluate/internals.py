@@ -6,7 +6,7 @@ when there is one.  What it uses of the rest of affpddl:
 - planning as `affpddl plan` / `simulate` do (`frontend.load`, `interface.backend_for`, `Expander.solve`),
   with the time spent inside the geometric evaluators measured (`Planned.times`);
 - the backend's Augment pieces, read-only: `prototype(mode)`, `describe(tool)`, `tool_in_hand(tool, state)`
-  and `augment.judge`, to say *which* criterion rejected a tool by judging it again with one criterion
+  and `judge.judge`, to say *which* criterion rejected a tool by judging it again with one criterion
   relaxed at a time (`judge_tool`): structured answers, not the notes' prose;
 - a forced planner (`forced_backend`): the backend of `simulate --ignore-collisions` (the held tool left
   out of the collision model; physics decides) whose prototype has the criteria that rejected the tool
@@ -96,7 +96,7 @@ def plan(domain_file: str, problem_file: str, *, timeout: float | None, backend_
 
 
 def initial_state(planned: Planned):
-    from affpddl.planner.state import State
+    from affpddl.model.state import State
 
     return State(frozenset(planned.task.problem.init))
 
@@ -132,7 +132,7 @@ def judge_tool(backend, tool: str, state) -> dict[str, str]:
     shape:no-hook, shape:no-flat-end, shape:too-wide, shape:too-short, shape:too-wide-and-short,
     grasp:too-thick, grasp:none-reachable, shape:other — found by judging the tool again with one
     criterion relaxed at a time (the first relaxation that makes it accepted names the cause)."""
-    from affpddl.semattach import augment
+    from affpddl.semattach.judge import judge
     from affpddl.semattach.shapes.parts import oriented_extents
 
     solid = backend.world.solids[tool]
@@ -147,7 +147,7 @@ def judge_tool(backend, tool: str, state) -> dict[str, str]:
         descriptor = backend.describe(tool)
 
         def accepts(p, **kw) -> bool:
-            return augment.judge(descriptor, p, rigid=rigid, mesh=solid.mesh, **kw).accepted
+            return judge(descriptor, p, rigid=rigid, mesh=solid.mesh, **kw).accepted
 
         if rigid is False:
             out[mode] = "shape:not-rigid"
@@ -220,11 +220,12 @@ def stroke_failure(planned: Planned, tool: str, body: str, region: str | None, m
 def forced_backend(width: bool, length: bool):
     """The geometric backend's class for a forced run: `simulate --ignore-collisions`'s (the held tool out of
     the collision model) with the prototype's width and/or length criteria relaxed."""
-    from affpddl.semattach.interface import tool_collisions_ignored
+    from affpddl.semattach.backend import GeometricBackend
 
-    base = tool_collisions_ignored()
+    class Forced(GeometricBackend):
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **dict(kwargs, tool_collisions=False))
 
-    class Forced(base):
         def prototype(self, mode):
             proto = super().prototype(mode)
             return proto if proto is None else _relaxed(proto, width, length)

@@ -83,7 +83,7 @@ def _units(scene) -> list[tuple[str, Span | None, str]]:
 
 
 def _robot(robot, base_dir) -> list[tuple[str, Span | None, str]]:
-    from affpddl.semattach.robot import RobotModel
+    from affpddl.semattach.kinematics import RobotModel
     from affpddl.semattach.world import GeometryError
 
     try:
