@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import sys
 import traceback
-from contextlib import contextmanager
 from functools import wraps
 from pathlib import Path
 
@@ -70,6 +69,26 @@ def _load(domain: str, problem: str | None) -> Task:
     task = load(domain, problem)
     _print_diagnostics(task.diagnostics)
     return task
+
+
+def _cache_option(fn):
+    """`--no-cache` on a command that builds geometry: the analysis cache (affpddl.cache) off while it runs."""
+
+    @click.option("--no-cache", "no_cache", is_flag=True,
+                  help="Neither read nor write the analysis cache (shape analyses kept by geometry in "
+                       "$AFFPDDL_CACHE_DIR, else $XDG_CACHE_HOME/affpddl or ~/.cache/affpddl; "
+                       "AFFPDDL_CACHE_DIR=off turns it off for good).")
+    @wraps(fn)
+    def run(*args, no_cache: bool = False, **kwargs):
+        from affpddl import cache
+
+        cache.disable(no_cache)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            cache.disable(False)
+
+    return run
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -206,14 +225,10 @@ def _write(text: str, output: str | None) -> None:
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
-@click.option(
-    "--cache-dir", type=click.Path(file_okay=False),
-    help="Keep the tools' shape analyses (convex parts, superquadrics) in this folder and reuse them in later runs "
-         "(off by default: then nothing but the input files and the meshes they name is read).",
-)
 @_command
+@_cache_option
 def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None,
-         allow_code: bool, cache_dir: str | None) -> None:
+         allow_code: bool) -> None:
     """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
 
     Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
@@ -229,8 +244,7 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
 
     task = _load(domain, problem)
     if task.domain.attachments:
-        with _shape_cache(cache_dir):
-            result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
+        result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
         _write(_render_semantic(task, result, fmt), output)
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
@@ -239,21 +253,6 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
     _write(render_plan(task.domain, task.problem, result, fmt), output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
-
-
-@contextmanager
-def _shape_cache(folder: str | None):
-    """Shape analyses kept in `folder` while the block runs (affpddl.semattach.shapes.parts); None: in memory only."""
-    if folder is None:
-        yield
-        return
-    from affpddl.semattach.shapes.parts import set_disk_cache
-
-    set_disk_cache(folder)
-    try:
-        yield
-    finally:
-        set_disk_cache(None)
 
 
 def _search(run, file: str, allow_none: bool = False):
@@ -316,6 +315,7 @@ def _render_semantic(task: Task, result, fmt: str) -> str:
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after this many expansions (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
+@_cache_option
 def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_code: bool) -> None:
     """Plan, and print the reasoning step by step as the thesis lists it: which
     condition failed, its RelationTuples, which dispositions can change, which
@@ -384,6 +384,7 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
               help="Diagnostic: plan and move as if a held tool had no collision geometry (the arm still avoids "
                    "obstacles); physics alone decides whether the tool passes.")
 @_command
+@_cache_option
 def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansions, allow_code,
              ignore_collisions) -> None:
     """Plan, then run the tree in BehaviorTree.CPP with its leaves acting in a PyBullet world of the scene.
@@ -450,6 +451,7 @@ def _floats(text: str | None, n: int, what: str):
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
+@_cache_option
 def render(domain, problem, output, tree_file, eye, target, size, timeout, allow_code) -> None:
     """Plan, and draw the scene: the tool prototype (its length and width from Algorithm 1) at the hardest
     target, the chosen tool's contact region (red) and grasp point (green), the goal regions (blue)."""

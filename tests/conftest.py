@@ -1,17 +1,37 @@
-"""Where the IPC benchmark corpus is (read in place, never copied), and its files.
+"""Where the IPC benchmark corpus is (read in place, never copied), and its files; where the analysis cache is.
 
 A test that takes an `ipc_domain` argument runs once per corpus domain and is
 skipped when the corpus is absent.
+
+The analysis cache (affpddl.cache) of a test run is a fresh temporary folder, set in AFFPDDL_CACHE_DIR before any
+test runs (and so inherited by every subprocess a test starts): no test reads or writes the user's cache, and none
+depends on what an earlier run left there.  It is removed at the end of the run.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import shutil
+import tempfile
 from pathlib import Path
 from typing import NamedTuple
 
 import pytest
+
+
+_CACHE: list[str] = []
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    folder = tempfile.mkdtemp(prefix="affpddl-test-cache-")
+    _CACHE.append(folder)
+    os.environ["AFFPDDL_CACHE_DIR"] = folder
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    while _CACHE:
+        shutil.rmtree(_CACHE.pop(), ignore_errors=True)
 
 
 def ipc_dir() -> Path:

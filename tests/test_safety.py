@@ -6,9 +6,9 @@
 (b) A `python:` attachment is imported only with --allow-code: its module writes a marker file when
     imported, and the marker is there only after a run with the flag.
 (c) The planner opens only the files it is given and the meshes (and URDF) they name, besides Python's
-    own files, the installed packages and the affpddl package: every `open` the interpreter audits
-    (sys.addaudithook) during `affpddl check` and `affpddl plan` on the bundled domains is recorded in a
-    subprocess and checked.  (Files that compiled libraries open from C++, such as Pinocchio reading
+    own files, the installed packages, the affpddl package and the analysis cache's folder (affpddl.cache;
+    with --no-cache not even that): every `open` the interpreter audits (sys.addaudithook) during `affpddl
+    check` and `affpddl plan` on the bundled domains is recorded in a subprocess and checked.  (Files that compiled libraries open from C++, such as Pinocchio reading
     a URDF, are not audited by Python; the URDF is named by the scene or built in, either way allowed.)
 """
 
@@ -62,13 +62,13 @@ RUNNER = textwrap.dedent('''
         code = exc.code if isinstance(exc.code, int) else 1
     done = list(seen)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB
-    json.dump({"code": code, "peak_kb": peak, "seen": done}, report)
+    json.dump({"code": code, "peak_kb": peak, "seen": done, "path": sys.path}, report)
     report.close()
 ''')
 
 
 def run_cli(tmp_path: Path, *args: str, audit: bool = False, cwd: Path = ROOT, memory_gb: float = 4.0,
-            timeout: float = 120) -> tuple[dict, subprocess.CompletedProcess]:
+            timeout: float = 120, env: dict | None = None) -> tuple[dict, subprocess.CompletedProcess]:
     """`affpddl ARGS` in a subprocess of this interpreter (the venv's python), its address space
     capped at `memory_gb` so that a blow-up fails instead of filling the machine."""
     script = tmp_path / "run_affpddl.py"
@@ -82,7 +82,8 @@ def run_cli(tmp_path: Path, *args: str, audit: bool = False, cwd: Path = ROOT, m
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
     proc = subprocess.run([sys.executable, str(script), str(report), "audit" if audit else "-", *args],
-                          cwd=cwd, capture_output=True, text=True, timeout=timeout, preexec_fn=cap)
+                          cwd=cwd, capture_output=True, text=True, timeout=timeout, preexec_fn=cap,
+                          env=None if env is None else {**os.environ, **env})
     assert report.is_file(), f"the run died before reporting (exit {proc.returncode}):\n{proc.stderr[-2000:]}"
     return json.loads(report.read_text(encoding="utf-8")), proc
 
@@ -283,16 +284,22 @@ def _under(path: Path, roots) -> bool:
     return any(path == r or r in path.parents for r in roots)
 
 
+@pytest.mark.parametrize("no_cache", [False, True], ids=["cache", "no-cache"])
 @pytest.mark.parametrize("command", ["check", "plan"])
 @pytest.mark.parametrize("domain, problem", [
     ("domains/blocks.pddl", "problems/sussman.pddl"),
     ("domains/tooluse.pddl", "problems/push-screwdriver.pddl"),
 ])
-def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain, problem):
+def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain, problem, no_cache):
     # The files are read before the search (the scene's geometry when the backend is built); the
-    # limit only bounds the test's time (exit 3 is fine).
+    # limit only bounds the test's time (exit 3 is fine).  The analysis cache is a fresh folder of this test's.
+    if no_cache and command == "check":
+        pytest.skip("check builds no geometry and has no --no-cache")
+    cache_dir = (tmp_path / "analysis-cache").resolve()
     limit = ["--timeout", "10"] if command == "plan" else []
-    report, proc = run_cli(tmp_path, command, domain, problem, *limit, audit=True)
+    flags = ["--no-cache"] if no_cache else []
+    report, proc = run_cli(tmp_path, command, domain, problem, *limit, *flags, audit=True,
+                           env={"AFFPDDL_CACHE_DIR": str(cache_dir)})
     assert report["code"] in (exitcodes.OK, exitcodes.NO_PLAN, exitcodes.BAD_INPUT, exitcodes.LIMIT), (
         f"affpddl {command} ended with exit {report['code']}, so not every file it would read was seen:\n"
         f"{proc.stderr[-1500:]}")
@@ -302,8 +309,13 @@ def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain,
     temp = Path(tempfile.gettempdir()).resolve()
     strays = []
     opened_named = set()
+    in_cache = []
+    search_path = {Path(os.path.abspath(ROOT / p)).resolve() for p in report["path"]}
     for raw, mode, flags in report["seen"]:
         path = Path(os.path.abspath(ROOT / raw)).resolve() if not os.path.isabs(raw) else Path(raw).resolve()
+        if _under(path, [cache_dir]):
+            in_cache.append(path)
+            continue
         if mode == "mkdir":
             made.append(path)
             continue
@@ -312,12 +324,16 @@ def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain,
             continue
         if _under(path, roots) or _under(path, made):
             continue
-        if mode == "list" and path == tmp_path.resolve():
-            continue  # the runner script's own folder, which Python's import system lists
+        if mode == "list" and path in search_path:
+            continue  # a folder of sys.path (the runner's own, too), which imports and importlib.metadata list
         writes = any(c in mode for c in "wxa+") or flags & (os.O_WRONLY | os.O_RDWR | os.O_CREAT)
-        if writes and _under(path, [temp]):
+        if writes and _under(path, [temp]) and not _under(path, [tmp_path.resolve()]):
             made.append(path)  # a temporary file the program makes (and may read back)
             continue
         strays.append(f"{mode or 'open'} {raw}")
     assert not strays, f"affpddl {command} opened files it was not given:\n  " + "\n  ".join(strays)
     assert opened_named >= {(ROOT / domain).resolve(), (ROOT / problem).resolve()}, "the given files were not read?"
+    if no_cache or command == "check" or "blocks" in domain:  # no geometry analysed: nothing cached
+        assert not in_cache and not cache_dir.exists(), in_cache
+    else:
+        assert in_cache and any(p.suffix == ".npz" for p in cache_dir.iterdir()), "the analyses were not cached"

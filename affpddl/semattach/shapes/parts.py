@@ -4,20 +4,19 @@ The analysis sees one watertight surface: a compound body is first unioned (`uni
 booleans) so nothing downstream can read how its parts were listed. Decompositions are cached in memory,
 keyed by a hash of the mesh's vertices and faces and the decomposition settings.
 
-Opt-in, they are also kept on disk (`set_disk_cache(folder)`; `affpddl plan --cache-dir FOLDER`): one
-`.npz` file per analysis in that folder, named by the same key plus a digest of the analysis code and the
-CoACD and NumPy versions, so that a changed analysis never reads an old file. What is stored is the result
-exactly (float64 arrays, the fits' numbers), so a run that reads it answers as one that computes it. Without
-the option nothing is read or written outside the files the planner is given (tests/test_safety.py).
+They are also kept on disk, in the analysis cache (affpddl.cache: the user's cache folder, `--no-cache` or
+AFFPDDL_CACHE_DIR=off to turn it off): one `.npz` entry per analysis, named by the same key and tagged with a
+digest of the analysis code and the CoACD, NumPy, trimesh and SciPy versions, so that a changed analysis never
+reads an old entry; the unions of compound bodies and the oriented-box extents likewise. What is stored is the
+result exactly (float64 arrays, the fits' numbers), so a run that reads it answers as one that computes it.
+With the disk cache off nothing is read or written outside the files the planner is given (tests/test_safety.py).
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -25,7 +24,7 @@ import trimesh
 from .superquadric import Superquadric, fit_superquadric
 
 __all__ = ["Part", "PartAnalysis", "union_primitives", "mesh_key", "analyse_parts", "clear_cache", "cache_info",
-           "set_disk_cache", "oriented_extents"]
+           "oriented_extents"]
 
 DEFAULT_THRESHOLD = 0.05  # notes: 0.05 separates a screwdriver's handle and shaft; an L splits into its 2 parts
 DEFAULT_POINTS = 600
@@ -66,11 +65,27 @@ class PartAnalysis:
 
 
 def union_primitives(meshes: list[trimesh.Trimesh]) -> trimesh.Trimesh:
-    """One watertight mesh from overlapping primitives (manifold3d union)."""
+    """One watertight mesh from overlapping primitives (manifold3d union); kept in the disk cache by the
+    primitives' geometry (in their order), as the union computes it."""
     if len(meshes) == 1:
         out = meshes[0].copy()
     else:
-        out = trimesh.boolean.union(meshes, engine="manifold")
+        from affpddl import cache
+
+        key = hashlib.sha1("".join(mesh_key(m) for m in meshes).encode()).hexdigest()
+        tag = _code_tag()
+        z = cache.load("union", key, tag)
+        out = None
+        if z is not None and {"vertices", "faces"} <= z.keys():
+            v, f = z["vertices"], z["faces"]
+            if v.ndim == 2 and v.shape[1] == 3 and f.ndim == 2 and f.shape[1] == 3 and f.size and \
+                    f.dtype.kind in "iu" and 0 <= f.min() and f.max() < len(v):
+                out = trimesh.Trimesh(np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64), process=False)
+        if out is None:
+            out = trimesh.boolean.union(meshes, engine="manifold")
+            if out.is_watertight:
+                cache.store("union", key, tag, {"vertices": np.asarray(out.vertices, dtype=np.float64),
+                                                "faces": np.asarray(out.faces, dtype=np.int64)})
     if not out.is_watertight:
         raise ValueError("the union of the primitives is not watertight")
     return out
@@ -89,11 +104,20 @@ _EXTENTS: OrderedDict[str, tuple[float, float, float]] = OrderedDict()
 
 def oriented_extents(mesh: trimesh.Trimesh) -> tuple[float, float, float]:
     """The extents of the mesh's oriented bounding box (trimesh's `bounding_box_oriented`), memoised by its
-    geometry: a scene's meshes are built anew for every plan, and the box costs a convex hull each."""
+    geometry (and in the disk cache): a scene's meshes are built anew for every plan, and the box costs a convex
+    hull each."""
     key = mesh_key(mesh)
     out = _EXTENTS.pop(key, None)
     if out is None:
-        out = tuple(float(e) for e in mesh.bounding_box_oriented.primitive.extents)
+        from affpddl import cache
+
+        z = cache.load("obb", key, _code_tag())
+        e = None if z is None else z.get("extents")
+        if e is not None and e.shape == (3,) and e.dtype == np.float64 and np.isfinite(e).all():
+            out = tuple(float(x) for x in e)
+        else:
+            out = tuple(float(e) for e in mesh.bounding_box_oriented.primitive.extents)
+            cache.store("obb", key, _code_tag(), {"extents": np.array(out, dtype=np.float64)})
     _EXTENTS[key] = out
     while len(_EXTENTS) > 1024:
         del _EXTENTS[next(iter(_EXTENTS))]
@@ -105,90 +129,65 @@ _CACHE_SIZE = 256
 _STATS = {"hits": 0, "misses": 0}
 
 
-_DISK: dict = {"dir": None, "tag": None}
-
-
 def clear_cache() -> None:
     _CACHE.clear()
     _STATS.update(hits=0, misses=0)
 
 
 def cache_info() -> dict:
-    return {**_STATS, "size": len(_CACHE), "disk": None if _DISK["dir"] is None else str(_DISK["dir"])}
+    from affpddl import cache
 
-
-def set_disk_cache(folder: str | Path | None) -> None:
-    """Keep analyses in `folder` too (created if missing), or not at all on disk (None, the default)."""
-    _DISK["dir"] = None if folder is None else Path(folder)
+    folder = cache.directory()
+    return {**_STATS, "size": len(_CACHE), "disk": None if folder is None else str(folder)}
 
 
 def _code_tag() -> str:
     """What a stored analysis depends on besides the mesh and the settings: this code and the libraries'."""
-    if _DISK["tag"] is None:
-        from importlib.metadata import PackageNotFoundError, version
+    from affpddl import cache
 
-        from . import superquadric
+    from . import superquadric
 
-        h = hashlib.sha1()
-        for f in (Path(__file__), Path(superquadric.__file__)):
-            h.update(f.read_bytes())
-        for dist in ("coacd", "numpy", "trimesh", "scipy"):
-            try:
-                h.update(f"{dist}={version(dist)};".encode())
-            except PackageNotFoundError:  # pragma: no cover
-                h.update(f"{dist}=?;".encode())
-        _DISK["tag"] = h.hexdigest()[:16]
-    return _DISK["tag"]
-
-
-def _disk_path(key: str) -> Path | None:
-    return None if _DISK["dir"] is None else _DISK["dir"] / f"parts-{key}-{_code_tag()}.npz"
+    return cache.code_tag((__file__, superquadric.__file__), ("coacd", "numpy", "trimesh", "scipy", "manifold3d"))
 
 
 _SQ_FLOATS = ("sizes", "shape", "translation")
 
 
-def _load(path: Path, mesh, key: str, settings: dict) -> PartAnalysis | None:
-    """A stored analysis, or None (absent or unreadable: then it is computed again and rewritten)."""
+def _load(mesh, key: str, settings: dict) -> PartAnalysis | None:
+    """A stored analysis, or None (no disk cache, no entry, or one unreadable: then it is computed again)."""
     import time
 
+    from affpddl import cache
+
     t0 = time.perf_counter()
+    z = cache.load("parts", key, _code_tag())
+    if z is None:
+        return None
     try:
-        with np.load(path, allow_pickle=False) as z:
-            if str(z["key"]) != key:
-                return None
-            parts = []
-            for i in range(int(z["n"])):
-                sq = Superquadric(*(tuple(float(x) for x in z[f"{i}.{f}"]) for f in _SQ_FLOATS),
-                                  tuple(tuple(float(x) for x in row) for row in z[f"{i}.rotation"]),
-                                  float(z[f"{i}.cost"]), float(z[f"{i}.rms"]), int(z[f"{i}.nfev"]))
-                parts.append(Part(z[f"{i}.vertices"], z[f"{i}.faces"], z[f"{i}.points"], sq))
-    except (OSError, KeyError, ValueError, TypeError):
+        parts = []
+        for i in range(int(z["n"])):
+            sq = Superquadric(*(tuple(float(x) for x in z[f"{i}.{f}"]) for f in _SQ_FLOATS),
+                              tuple(tuple(float(x) for x in row) for row in z[f"{i}.rotation"]),
+                              float(z[f"{i}.cost"]), float(z[f"{i}.rms"]), int(z[f"{i}.nfev"]))
+            parts.append(Part(np.asarray(z[f"{i}.vertices"], dtype=np.float64), np.asarray(z[f"{i}.faces"], dtype=np.int64),
+                              np.asarray(z[f"{i}.points"], dtype=np.float64), sq))
+    except (KeyError, ValueError, TypeError, IndexError):
         return None
     return PartAnalysis(key, mesh, tuple(parts), time.perf_counter() - t0, settings)
 
 
-def _store(path: Path, result: PartAnalysis) -> None:
-    """Write the analysis (atomically: a reader sees the whole file or none); a folder that cannot be
-    written only costs the cache."""
-    arrays: dict[str, np.ndarray] = {"key": np.array(result.key), "n": np.array(len(result.parts))}
+def _store(result: PartAnalysis) -> None:
+    """Write the analysis to the disk cache (atomically; a folder that cannot be written only costs the cache)."""
+    from affpddl import cache
+
+    arrays: dict[str, np.ndarray] = {"n": np.array(len(result.parts))}
     for i, part in enumerate(result.parts):
         sq = part.superquadric
         arrays.update({f"{i}.vertices": np.asarray(part.vertices), f"{i}.faces": np.asarray(part.faces),
                        f"{i}.points": np.asarray(part.points), f"{i}.rotation": np.asarray(sq.rotation, float),
                        f"{i}.cost": np.array(sq.cost), f"{i}.rms": np.array(sq.rms), f"{i}.nfev": np.array(sq.nfev)})
         arrays.update({f"{i}.{f}": np.asarray(getattr(sq, f), float) for f in _SQ_FLOATS})
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
+    cache.store("parts", result.key, _code_tag(), arrays)
 
 
 def _decompose(mesh: trimesh.Trimesh, threshold: float, max_parts: int, mcts_iterations: int,
@@ -228,9 +227,8 @@ def analyse_parts(
         _STATS["hits"] += 1
         _CACHE.move_to_end(key)
         return _CACHE[key]
-    disk = _disk_path(key) if use_cache else None
-    if disk is not None and disk.is_file():
-        result = _load(disk, mesh, key, settings)
+    if use_cache:
+        result = _load(mesh, key, settings)
         if result is not None:
             _STATS["hits"] += 1
             _CACHE[key] = result
@@ -252,6 +250,5 @@ def analyse_parts(
         _CACHE[key] = result
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
-        if disk is not None:
-            _store(disk, result)
+        _store(result)
     return result
