@@ -8,10 +8,10 @@ Where (`directory()`):
 `disable()` turns the disk cache off for the rest of the process (`--no-cache` on a command); then nothing is read
 or written outside the files a command is given.
 
-An entry is one file, `<dir>/<kind>-<key>-<tag>.npz`: `kind` names what is stored (`parts`: a tool's convex parts
+An entry is one file, `<dir>/<kind>-<key>-<tag>.npz` (or `.json`, `load_json`/`store_json`): `kind` names what is stored (`parts`: a tool's convex parts
 and superquadrics), `key` is a hash of the input geometry and the settings, `tag` a digest of the code that
 computes it and of the versions of the libraries it calls (`code_tag`), so that a changed analysis never reads an
-old entry.  The format is NumPy's `.npz` of plain arrays, read with `allow_pickle=False`: no entry can make the
+old entry.  The format is NumPy's `.npz` of plain arrays, read with `allow_pickle=False`, or JSON: no entry can make the
 reader run code.  Every entry also stores its own kind, key and tag; a file that cannot be read, or whose stored
 names differ from its file name (a truncated, corrupt or foreign file), is ignored, and the caller computes the
 result again and writes it anew.
@@ -27,10 +27,10 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-__all__ = ["ENV", "directory", "disable", "enabled", "code_tag", "entry_path", "load", "store"]
+__all__ = ["ENV", "directory", "disable", "enabled", "code_tag", "entry_path", "load", "store", "load_json",
+           "store_json"]
 
 ENV = "AFFPDDL_CACHE_DIR"
 FORMAT = 1  # of the entries this module writes; part of every tag
@@ -67,6 +67,8 @@ def code_tag(files: tuple[str | Path, ...], dists: tuple[str, ...]) -> str:
     """A digest of `files` (the analysis code) and of the installed versions of `dists`, with this format."""
     k = (tuple(str(f) for f in files), dists)
     if k not in _TAGS:
+        from importlib.metadata import PackageNotFoundError, version
+
         h = hashlib.sha1(f"format={FORMAT};".encode())
         for f in files:
             h.update(Path(f).read_bytes())
@@ -79,10 +81,10 @@ def code_tag(files: tuple[str | Path, ...], dists: tuple[str, ...]) -> str:
     return _TAGS[k]
 
 
-def entry_path(kind: str, key: str, tag: str) -> Path | None:
+def entry_path(kind: str, key: str, tag: str, suffix: str = ".npz") -> Path | None:
     """Where the entry is or would be, or None when the disk cache is off."""
     folder = directory()
-    return None if folder is None else folder / f"{kind}-{key}-{tag}.npz"
+    return None if folder is None else folder / f"{kind}-{key}-{tag}{suffix}"
 
 
 def load(kind: str, key: str, tag: str):
@@ -109,19 +111,48 @@ def store(kind: str, key: str, tag: str, arrays: dict) -> bool:
     """Write the entry atomically; False when it could not be written (the cache is then only slower)."""
     import numpy as np
 
-    path = entry_path(kind, key, tag)
-    if path is None:
-        return False
     data = {name: np.asarray(a) for name, a in arrays.items()}
     if any(a.dtype == object for a in data.values()):
         raise TypeError("a cache entry holds plain arrays only (no objects: they would need pickle)")
     data.update({"__kind__": np.array(kind), "__key__": np.array(key), "__tag__": np.array(tag)})
+    return _write(entry_path(kind, key, tag), lambda f: np.savez(f, **data))
+
+
+def load_json(kind: str, key: str, tag: str):
+    """The stored JSON value, or None (no disk cache, no entry, or one that is not whole and ours)."""
+    import json
+
+    path = entry_path(kind, key, tag, ".json")
+    if path is None or not path.is_file():
+        return None
+    try:
+        with open(path, encoding="utf-8") as f:
+            entry = json.load(f)
+        if not isinstance(entry, dict) or [entry.get(n) for n in ("kind", "key", "tag")] != [kind, key, tag]:
+            return None
+        return entry.get("value")
+    except (OSError, ValueError, RecursionError):
+        return None
+
+
+def store_json(kind: str, key: str, tag: str, value) -> bool:
+    """Write a JSON value as the entry, atomically; False when it could not be written."""
+    import json
+
+    text = json.dumps({"kind": kind, "key": key, "tag": tag, "value": value}, separators=(",", ":"))
+    return _write(entry_path(kind, key, tag, ".json"), lambda f: f.write(text.encode("utf-8")))
+
+
+def _write(path: Path | None, write) -> bool:
+    """`write(f)` into a temporary file of this writer's own beside `path`, then renamed over it."""
+    if path is None:
+        return False
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, **data)
+            write(f)
         os.replace(tmp, path)
         return True
     except OSError:

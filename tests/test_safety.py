@@ -333,7 +333,8 @@ def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain,
         strays.append(f"{mode or 'open'} {raw}")
     assert not strays, f"affpddl {command} opened files it was not given:\n  " + "\n  ".join(strays)
     assert opened_named >= {(ROOT / domain).resolve(), (ROOT / problem).resolve()}, "the given files were not read?"
-    if no_cache or command == "check" or "blocks" in domain:  # no geometry analysed: nothing cached
+    if no_cache:
         assert not in_cache and not cache_dir.exists(), in_cache
-    else:
-        assert in_cache and any(p.suffix == ".npz" for p in cache_dir.iterdir()), "the analyses were not cached"
+    else:  # the grammar's tables; the shape analyses where there is geometry
+        kinds = {p.name.split("-")[0] for p in cache_dir.iterdir()}
+        assert kinds == ({"lalr"} if command == "check" or "blocks" in domain else {"lalr", "parts", "union", "obb"})

@@ -9,6 +9,7 @@ empty or `off`, or `--no-cache`) nothing is stored.  The folder follows AFFPDDL_
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -191,3 +192,24 @@ def test_an_unwritable_folder_costs_only_the_cache(tmp_path, monkeypatch):
     parts.clear_cache()
     assert len(parts.analyse_parts(_hook()).parts) >= 1
     parts.clear_cache()
+
+
+def test_the_grammar_tables_are_cached_and_a_damaged_entry_rebuilt(disk, monkeypatch):
+    from affpddl.frontend import load
+    from affpddl.grammar import parser
+
+    def fresh_load():
+        monkeypatch.setattr(parser, "_parser", None)
+        task = load(ROOT / "domains" / "tooluse.pddl", ROOT / "problems" / "push-screwdriver.pddl")
+        return [re.sub(r" at 0x[0-9a-f]+", "", repr(x)) for x in (task.domain, task.problem, task.diagnostics)]
+
+    built = fresh_load()
+    (entry,) = disk.glob("lalr-*.json")
+    read = fresh_load()  # from the entry
+    assert read == built
+    entry.write_text('{"kind": "lalr", "key": "x"', encoding="utf-8")
+    assert fresh_load() == built
+    assert cache.load_json("lalr", *entry.name[len("lalr-"):-len(".json")].split("-", 1)) is not None  # rewritten
+    text = entry.read_text(encoding="utf-8").replace('"__tuple__"', '"__tupl__"')  # well-formed, wrong tables
+    entry.write_text(text, encoding="utf-8")
+    assert fresh_load() == built

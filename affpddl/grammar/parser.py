@@ -100,8 +100,10 @@ def _get_parser() -> Lark:
     global _parser
     if _parser is None:
         grammar = resources.files("affpddl.grammar").joinpath("pddl.lark").read_text(encoding="utf-8")
-        _parser = Lark(grammar, parser="lalr", lexer="contextual", transformer=_builder, start="start",
-                       lexer_callbacks={"LPAR": _depth.open, "RPAR": _depth.close})
+        from affpddl.grammar.tables import load_parser
+
+        _parser = load_parser(grammar, Lark, parser="lalr", lexer="contextual", transformer=_builder, start="start",
+                              lexer_callbacks={"LPAR": _depth.open, "RPAR": _depth.close})
     return _parser
 
 
