@@ -8,6 +8,7 @@ line and a caret, and ends with exit code 2 (see affpddl.exitcodes).
 from __future__ import annotations
 
 import sys
+import time
 import traceback
 from functools import wraps
 from pathlib import Path
@@ -18,6 +19,7 @@ from affpddl import __version__, exitcodes
 from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity
 from affpddl.export import domain_text, plain_domain, plain_problem, problem_text
 from affpddl.frontend import Task, load
+from affpddl.progress import STARTED, Progress
 
 
 class _Exit(Exception):
@@ -37,8 +39,12 @@ def _command(fn):
     def run(*args, **kwargs):
         ctx = click.get_current_context()
         debug = ctx.find_root().params.get("debug", False)
+        _progress[0] = Progress.for_stderr()
         try:
-            fn(*args, **kwargs)
+            try:
+                fn(*args, **kwargs)
+            finally:
+                _progress[0].done()
         except DiagnosticError as exc:
             _print_diagnostics(exc.diagnostics)
             errors = sum(1 for d in exc.diagnostics if d.is_error)
@@ -65,7 +71,15 @@ def _command(fn):
     return run
 
 
+_progress = [Progress()]  # the running command's (affpddl.progress: shown only on a terminal)
+
+
+def _stage(label: str, detail=None) -> None:
+    _progress[0].stage(label, detail)
+
+
 def _load(domain: str, problem: str | None) -> Task:
+    _stage("parsing")
     task = load(domain, problem)
     _print_diagnostics(task.diagnostics)
     return task
@@ -91,7 +105,25 @@ def _cache_option(fn):
     return run
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+class _Program(click.Group):
+    """The command group; records when the run started: the process's start when it is the program (called with
+    the process's own arguments), else when the call began (a command run in-process, as tests and the benchmarks
+    do)."""
+
+    def main(self, args=None, *rest, **kwargs):
+        _run_start[0] = STARTED if args is None else time.monotonic()
+        return super().main(args, *rest, **kwargs)
+
+
+_run_start = [STARTED]
+
+
+def started() -> float:
+    """When this run started (time.monotonic()): `--timeout` counts from there."""
+    return _run_start[0]
+
+
+@click.group(cls=_Program, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(__version__, prog_name="affpddl")
 @click.option("--debug", is_flag=True, help="Show a traceback when affpddl itself fails (exit code 70).")
 def main(debug: bool) -> None:
@@ -249,7 +281,12 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
         return
-    result = _search(lambda: plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions), problem)
+    from affpddl.planner.limits import Deadline
+
+    _stage("planning")
+    result = _search(lambda: plan_task(task.domain, task.problem, max_expansions=max_expansions,
+                                       deadline=Deadline(timeout, start=started())), problem)
+    _progress[0].done()
     _write(render_plan(task.domain, task.problem, result, fmt), output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
@@ -264,10 +301,12 @@ def _search(run, file: str, allow_none: bool = False):
     try:
         result = run()
     except SearchLimit as exc:
+        _progress[0].done()
         click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
         raise _Exit(exitcodes.LIMIT) from None
     except GroundingError as exc:
         raise DiagnosticError([Diagnostic.at_file(file, str(exc))]) from None
+    _progress[0].done()
     if not result.found and not allow_none:
         click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
         raise _Exit(exitcodes.NO_PLAN)
@@ -279,15 +318,84 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result and the
     backend that answered its attachments (its notes explain the geometric decisions). With `explain`, a
     search that finds no plan returns its result (the trace says why) instead of ending the command."""
-    from affpddl.planner.expansion import Expander
-    from affpddl.semattach.interface import backend_for
+    from affpddl.planner.limits import Deadline
 
-    backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
-                          ignore_collisions=ignore_collisions)
-    world = getattr(getattr(backend, "builtin", None), "world", None)
-    _print_diagnostics(Diagnostic(Severity.WARNING, span, message) for message, span in getattr(world, "repairs", ()))
-    expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
-    return _search(expander.solve, domain_file, allow_none=explain), backend
+    # --timeout counts from the process's start (imports and geometry included), as the user's clock does
+    deadline = Deadline(timeout, start=started())
+    built = []
+
+    def run():
+        deadline.check("before the scene's geometry was built")
+        _stage("geometry: the scene and the robot")
+        from affpddl.planner.expansion import Expander
+        from affpddl.semattach.interface import backend_for
+
+        backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
+                              ignore_collisions=ignore_collisions)
+        built.append(backend)
+        world = getattr(getattr(backend, "builtin", None), "world", None)
+        _progress[0].done()
+        _print_diagnostics(Diagnostic(Severity.WARNING, span, message)
+                           for message, span in getattr(world, "repairs", ()))
+        deadline.check("while the scene's geometry was built")
+        expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions,
+                            started=started())
+        built.append(expander)
+        _stage("planning", lambda: f"{expander.stats.expanded} expansions")
+        return expander.solve()
+
+    result = _search(lambda: _within(deadline, run, lambda: getattr(built[-1] if built else None, "stats", None)),
+                     domain_file, allow_none=explain)
+    backend = built[0]
+    return result, backend
+
+
+class _Overrun(BaseException):
+    """The time limit, raised by the alarm in whatever was running (a BaseException: no `except Exception` in
+    the geometry code can take it for a failed query)."""
+
+
+def _within(deadline, run, stats):
+    """`run()`, interrupted by an alarm shortly after `deadline` (`--timeout`) when the cooperative checks (before
+    each predicate, between expansions) come too late: inside a long geometric query or the scene's geometry
+    being built.  A call into compiled code is interrupted when it returns, an import when it is done.  Only in
+    the main thread of a system with `setitimer`; elsewhere the cooperative checks alone."""
+    import signal
+    import threading
+
+    from affpddl.planner.limits import SearchLimit, SearchStats
+
+    remaining = deadline.remaining()
+    if remaining is None or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        return run()
+
+    armed = [True]
+
+    def alarm(signum, frame):
+        # never inside an import (a half-imported module would stay broken in sys.modules; trimesh's optional
+        # imports even take any BaseException for a missing library): the timer fires again every 20 ms, so
+        # the limit lands when the import is done, or after code that swallowed it
+        if not armed[0]:
+            return
+        f = frame
+        while f is not None:
+            if f.f_code.co_filename.startswith("<frozen importlib"):
+                return
+            f = f.f_back
+        raise _Overrun()
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    try:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, remaining + 0.05 + 0.02 * deadline.seconds, 0.02)
+            return run()
+        finally:
+            armed[0] = False
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+    except _Overrun:
+        signal.signal(signal.SIGALRM, previous)
+        raise SearchLimit(f"the time limit ({deadline.seconds:g} s) was reached", stats() or SearchStats()) from None
 
 
 def _render_semantic(task: Task, result, fmt: str) -> str:
@@ -410,11 +518,14 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
         executor = Executor(task.domain, task.problem, backend, sim, timeout=timeout)
         recorder = GifRecorder(sim, gif_file) if gif_file else None
+        _stage("simulating", lambda: f"{sim.time:.1f} s simulated")
         try:
             outcome = executor.execute(replans=replans, first=result)
         finally:
             if recorder is not None:
+                _stage("writing the GIF")
                 recorder.save()
+    _progress[0].done()
     for n, run in enumerate(outcome.runs, 1):
         label = "tree" if n == 1 else f"tree {n} (re-planned)"
         click.echo(f"{label}: {run.status.lower()}; executed: {', '.join(run.executed) or 'nothing'}"

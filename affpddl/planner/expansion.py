@@ -131,7 +131,8 @@ class _Failure(Exception):
 class Expander:
     def __init__(self, domain: m.Domain, problem: m.Problem, backend: Backend, *,
                  max_expansions: int | None = None, timeout: float | None = None, max_ticks: int = 400,
-                 initial: State | None = None) -> None:
+                 initial: State | None = None, started: float | None = None) -> None:
+        """`timeout` (seconds) counts from `started` (a `time.monotonic()` reading), by default from now."""
         self.domain = domain
         self.problem = problem
         self.backend = backend
@@ -142,7 +143,7 @@ class Expander:
         self.stats = SearchStats()
         self.trace: list[Trace] = []
         self.max_expansions = max_expansions
-        self.deadline = time.monotonic() + timeout if timeout else None
+        self.deadline = (time.monotonic() if started is None else started) + timeout if timeout else None
         self.timeout = timeout
         self.max_ticks = max_ticks
         self._changeable: dict[tuple, bool] = {}

@@ -42,9 +42,12 @@ class Deadline:
 
     __slots__ = ("seconds", "end", "stats")
 
-    def __init__(self, seconds: float | None = None, stats: SearchStats | None = None) -> None:
+    def __init__(self, seconds: float | None = None, stats: SearchStats | None = None,
+                 start: float | None = None) -> None:
+        """`seconds` counted from `start` (a `time.monotonic()` reading; default now: a command passes its
+        process's start, so that `--timeout` covers the whole run)."""
         self.seconds = seconds
-        self.end = time.monotonic() + seconds if seconds else None
+        self.end = (time.monotonic() if start is None else start) + seconds if seconds else None
         self.stats = stats if stats is not None else SearchStats()
 
     @property
