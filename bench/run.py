@@ -10,9 +10,15 @@ Rows (all times wall-clock in this one run, on whatever else the machine is doin
   Whether it found a plan is shown with the time.
 - e2e subprocess: the same command as a child process (interpreter start-up and imports included); target
   1.5 s.  The same child gives the scenario's peak resident memory (its own ru_maxrss, from os.wait4).
-- e2e subprocess, --cache-dir: the same child with the opt-in shape-analysis cache (`--cache-dir`, a fresh
-  folder filled by one child first): what a second command on the same scene costs when its tools' CoACD
-  parts and superquadrics are read from disk instead of computed.  Same target.
+- e2e subprocess cold / warm cache: the same child with the analysis cache (affpddl.cache) in a fresh folder of
+  this run: cold is the first command (every shape analysed, the grammar's tables built), warm a second one
+  that reads them back.  Targets 3 s cold, 1.5 s warm.  (Every child of this script has AFFPDDL_CACHE_DIR
+  pointed into the run's temporary folder; the plain subprocess rows run with --no-cache.)
+- import time: a fresh interpreter importing what `affpddl check`, a classical `plan` and a semantic `plan`
+  import (the CLI, the parser, the classical planner; the geometric backend), in CPU seconds of the child.
+- simulate: each scenario's `affpddl simulate --gif` in a child, warm cache: the child's CPU time (its own and
+  its children's: the GIF renderer) over the simulated duration of the run, whole command and the execution
+  alone (`--simulate` runs only these rows and the import rows).  Target <= 2x.
 - planner overhead: in the warm run, time in Expander.solve outside the geometric queries (GeometricBackend.evaluate
   and .sample, timed) over the time inside them; target <= 2x.
 - scaling: bench/scenes.py's push-screwdriver scene with 200 extra candidate tools against 5 (warm runs, as
@@ -192,7 +198,8 @@ _, status, usage = os.wait4(p.pid, 0)
 wall = time.perf_counter() - t0
 p.returncode = os.waitstatus_to_exitcode(status)
 with open(report, "w") as f:
-    json.dump({"wall": wall, "code": p.returncode, "rss_kb": usage.ru_maxrss}, f)
+    json.dump({"wall": wall, "code": p.returncode, "rss_kb": usage.ru_maxrss,
+               "cpu": usage.ru_utime + usage.ru_stime}, f)
 """
 
 
@@ -215,8 +222,8 @@ def child(cmd: list[str], timeout: float) -> dict:
         try:
             data = json.loads(Path(report.name).read_text())
         except ValueError:
-            data = {"wall": float(timeout), "code": -9, "rss_kb": 0}
-        return {"wall": data["wall"], "code": data["code"], "rss": data["rss_kb"] / 1024.0,
+            data = {"wall": float(timeout), "code": -9, "rss_kb": 0, "cpu": float("nan")}
+        return {"wall": data["wall"], "code": data["code"], "rss": data["rss_kb"] / 1024.0, "cpu": data["cpu"],
                 "err": err.read().decode(errors="replace").strip(), "out": out.read().decode(errors="replace")}
 
 
@@ -304,12 +311,103 @@ def child_breakdown(problem: Path, limit: float, bare: float) -> str:
             f"({n.get('describe_tool', 0)}); hot: {hot_spots((t, n), exclude=('describe_tool',))})")
 
 
+def cache_rows(problem: Path, limit: float, work: Path, row, imports: float, warm: float) -> None:
+    """The whole command with the analysis cache cold (a fresh folder) and then warm (the same folder again)."""
+    folder = work / f"cache-{problem.stem}"
+    cmd = affpddl_command() + ["plan", str(DOMAIN), str(problem), "-o", str(work / "child.xml"),
+                               "--timeout", str(limit)]
+    env = os.environ.get("AFFPDDL_CACHE_DIR")
+    os.environ["AFFPDDL_CACHE_DIR"] = str(folder)
+    try:
+        cold = child(cmd, limit + 60)
+        kid = child(cmd, limit + 60)
+    finally:
+        os.environ["AFFPDDL_CACHE_DIR"] = env if env is not None else str(work / "cache")
+    entries = len(list(folder.glob("*-*")))
+    row(f"e2e subprocess, cold cache: {problem.stem}", "<= 3 s", f"{cold['wall']:.2f} s ({cold['cpu']:.2f} s CPU), "
+        f"exit {cold['code']}", cold["wall"] <= 3.0, "" if cold["wall"] <= 3.0 else "every tool's shape analysed")
+    row(f"e2e subprocess, warm cache: {problem.stem}", f"<= {TARGET_CHILD:g} s",
+        f"{kid['wall']:.2f} s ({kid['cpu']:.2f} s CPU), exit {kid['code']} ({entries} entries read)",
+        kid["wall"] <= TARGET_CHILD,
+        "" if kid["wall"] <= TARGET_CHILD else f"interpreter + imports {imports:.2f} s, then planning with the "
+        f"shapes known ({warm:.2f} s warm in this process)")
+
+
+IMPORTS = {
+    "check": "import affpddl.cli, affpddl.frontend; affpddl.frontend.load  # parser, compile",
+    "classical plan": "import affpddl.cli, affpddl.planner.plan, affpddl.planner.output",
+    "semantic plan": "import " + ", ".join(PLAN_MODULES),
+}
+
+
+def import_rows(row) -> None:
+    """CPU seconds of a fresh interpreter importing each command's modules (the median of three)."""
+    base = sorted(child([sys.executable, "-c", "pass"], 60)["cpu"] for _ in range(3))[1]
+    row("import time: python alone", "report", f"{base:.3f} s CPU", None)
+    for name, code in IMPORTS.items():
+        cpu = sorted(child([sys.executable, "-c", code], 120)["cpu"] for _ in range(3))[1]
+        row(f"import time: {name}", "report", f"{cpu:.3f} s CPU ({cpu - base:.3f} s beyond python)", None)
+
+
+SIM_PROBE = r"""
+import json, resource, sys, time
+import affpddl.sim.world as W
+import affpddl.sim.execute as E
+from affpddl.cli import main
+seen = {}
+enter = W.SimWorld.__exit__
+def leave(self, *a):
+    seen["simulated"] = self.time
+    return enter(self, *a)
+W.SimWorld.__exit__ = leave
+execute = E.Executor.execute
+def timed(self, *a, **k):
+    c = time.process_time()
+    try:
+        return execute(self, *a, **k)
+    finally:
+        seen["execute"] = time.process_time() - c
+E.Executor.execute = timed
+try:
+    main(sys.argv[2:])
+except SystemExit as exc:
+    seen["code"] = exc.code
+kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+seen["children"] = kids.ru_utime + kids.ru_stime
+json.dump(seen, open(sys.argv[1], "w"))
+"""
+
+
+def simulate_rows(row, work: Path) -> None:
+    """`affpddl simulate --gif` per scenario, warm cache: CPU over the simulated duration."""
+    import json
+
+    for problem in scenarios():
+        print(f"simulate {problem.name} ...", file=sys.stderr, flush=True)
+        cmd = affpddl_command() + ["plan", str(DOMAIN), str(problem), "-o", str(work / "warm.xml")]
+        child(cmd, 300)  # the cache filled
+        report = work / "sim.json"
+        kid = child([sys.executable, "-c", SIM_PROBE, str(report), "simulate", str(DOMAIN), str(problem), "--gif",
+                     str(work / "run.gif")], 600)
+        try:
+            d = json.loads(report.read_text())
+        except (OSError, ValueError):
+            row(f"simulate: {problem.stem}", "<= 2x", f"no report (exit {kid['code']})", False)
+            continue
+        sim = d.get("simulated") or float("nan")
+        ratio = kid["cpu"] / sim
+        row(f"simulate: {problem.stem}", "<= 2x", f"{ratio:.2f}x ({kid['cpu']:.1f} s CPU / {sim:.1f} s simulated; "
+            f"execution {d.get('execute', float('nan')):.1f} s in the main process, {d['children']:.1f} s in the "
+            f"GIF renderer; {kid['wall']:.1f} s wall; exit {d.get('code')})", ratio <= 2.0)
+
+
 # ------------------------------------------------------------------------------------------------ main
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true",
                     help="scaling 40 vs 5 tools, bare-hand evaluator rows only, no classical run, the subprocess "
                          "rows' cause estimated from this process (about 2 minutes)")
+    ap.add_argument("--simulate", action="store_true", help="only the import-time and simulate rows")
     ap.add_argument("--child", nargs=3, metavar=("PROBLEM", "LIMIT", "REPORT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -318,6 +416,8 @@ def main() -> None:
     start = time.perf_counter()
     table: list[tuple[str, str, str, str, str]] = []  # measure, target, measured, met, cause
     notes: list[str] = []
+    work = Path(tempfile.mkdtemp(prefix="affpddl-bench-"))
+    os.environ["AFFPDDL_CACHE_DIR"] = str(work / "cache")  # this run's own analysis cache, never the user's
 
     def row(measure, target, measured, met: bool | None, cause: str = "") -> None:
         verdict = "-" if met is None else ("yes" if met else "no")
@@ -325,10 +425,15 @@ def main() -> None:
         print(f"  {measure}: {measured}" + (f"  [{verdict}]" if met is not None else ""), file=sys.stderr, flush=True)
 
     limit = PLAN_TIMEOUT["quick" if args.quick else "full"]
-    work = Path(tempfile.mkdtemp(prefix="affpddl-bench-"))
     try:
         # start-up: what a child pays before planning anything
         print("start-up and imports ...", file=sys.stderr, flush=True)
+        import_rows(row)
+        if args.simulate:
+            simulate_rows(row, work)
+            shutil.rmtree(work, ignore_errors=True)
+            print_table(table, notes, args.quick, start)
+            return
         imports = child([sys.executable, "-c", "import " + ", ".join(PLAN_MODULES)], 120)
         bare = child([sys.executable, "-c", "pass"], 60)
 
@@ -369,7 +474,7 @@ def main() -> None:
                     f"{n.get('evaluate', 0)} queries, {n.get('sample', 0)} samples)", ratio <= TARGET_OVERHEAD,
                     "" if ratio <= TARGET_OVERHEAD else "tree copies and ticking between queries")
                 kid = child(affpddl_command() + ["plan", str(DOMAIN), str(problem), "-o", str(work / "child.xml"),
-                                                "--timeout", str(limit)], limit + 60)
+                                                "--timeout", str(limit), "--no-cache"], limit + 60)
                 cause = ""
                 if kid["wall"] > TARGET_CHILD and not args.quick:
                     cause = child_breakdown(problem, limit, bare["wall"])
@@ -381,16 +486,7 @@ def main() -> None:
                     f"{kid['wall']:.2f} s, exit {kid['code']}", kid["wall"] <= TARGET_CHILD, cause)
                 row(f"peak memory: {problem.stem}", "report", f"{kid['rss']:.0f} MiB "
                     f"(imports alone {imports['rss']:.0f} MiB)", None)
-                cache = work / f"cache-{problem.stem}"
-                cmd = affpddl_command() + ["plan", str(DOMAIN), str(problem), "-o", str(work / "child.xml"),
-                                           "--timeout", str(limit), "--cache-dir", str(cache)]
-                child(cmd, limit + 60)  # fills the folder
-                kid = child(cmd, limit + 60)
-                row(f"e2e subprocess, --cache-dir: {problem.stem}", f"<= {TARGET_CHILD:g} s",
-                    f"{kid['wall']:.2f} s, exit {kid['code']} ({len(list(cache.glob('*.npz')))} analyses read)",
-                    kid["wall"] <= TARGET_CHILD,
-                    "" if kid["wall"] <= TARGET_CHILD else f"interpreter + imports {imports['wall']:.2f} s, then "
-                    f"planning with the shapes known ({warm['wall']:.2f} s warm in this process)")
+                cache_rows(problem, limit, work, row, imports["wall"], warm["wall"])
 
             # scaling
             n_big = 40 if args.quick else 200
@@ -446,7 +542,10 @@ def main() -> None:
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
-    # the table
+    print_table(table, notes, args.quick, start)
+
+
+def print_table(table, notes, quick: bool, start: float) -> None:
     wm = max(len(r[0]) for r in table)
     wt = max(len(r[1]) for r in table)
     print(f"{'measure':{wm}s}  {'target':{wt}s}  met  measured  (cause where missed)")
@@ -456,7 +555,7 @@ def main() -> None:
             print(f"{'':{wm + wt + 9}s}cause: {cause}")
     for note in notes:
         print(note)
-    print(f"({'quick, ' if args.quick else ''}{time.perf_counter() - start:.0f} s in all)")
+    print(f"({'quick, ' if quick else ''}{time.perf_counter() - start:.0f} s in all)")
 
 
 if __name__ == "__main__":
