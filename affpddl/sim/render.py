@@ -254,10 +254,19 @@ def render_png(sim: SimWorld, path: str | Path, camera: Camera | None = None, ov
 class GifRecorder:
     """Frames of a world while it steps (move_arm, move_linear, settle, step), written as an animated GIF.
 
-    A frame is grabbed at the start and after every `every` physics steps (16 steps at 1/240 s: 15 frames per
+    A frame is taken at the start and after every `every` physics steps (16 steps at 1/240 s: 15 frames per
     simulated second); playback is at most 15 fps (slower than real time when `every` is smaller).  `save()`
     (or the end of the `with` block) stops recording and writes the file.  `max_frames` caps the memory.
+
+    Rendering is off the physics loop: a frame taken in the loop is only the world's state (every body's base
+    pose and joint positions, `frames`), a few dozen numbers; a renderer process forked at the start (a copy of
+    this world, PyBullet being in-process) sets each state and renders it with TinyRenderer while the physics goes
+    on, and writes the GIF at `save()`.  The pictures are those the world itself would give: the same bodies,
+    colours and camera, in the same state.  Where a process cannot be forked, the states are rendered at `save()`
+    in this process, the world's own state being restored afterwards (`fork = False` asks for that).
     """
+
+    fork = True
 
     def __init__(self, sim: SimWorld, path: str | Path, every: int = 16, camera: Camera | None = None, *,
                  width: int = 320, height: int = 240, overlays: Sequence[Overlay] = (), max_frames: int = 900,
@@ -267,9 +276,11 @@ class GifRecorder:
         self.overlays = tuple(overlays)
         self.max_frames = max_frames
         self.shadow = shadow
-        self.frames: list[Image.Image] = []
+        self.frames: list[tuple] = []  # the states taken, one per frame
         self._count = 0
         self._recording = True
+        self._joints = _moving_joints(sim.client)
+        self._worker = _RenderWorker.start(self)
         self.grab()
         sim.add_step_hook(self._hook)
 
@@ -280,7 +291,10 @@ class GifRecorder:
 
     def grab(self) -> None:
         if len(self.frames) < self.max_frames:
-            self.frames.append(render(self.sim, self.camera, self.overlays, shadow=self.shadow))
+            state = _state(self.sim.client, self._joints)
+            self.frames.append(state)
+            if self._worker is not None and not self._worker.send(state):
+                self._worker = None  # the renderer is gone: the frames are rendered at save()
 
     @property
     def fps(self) -> float:
@@ -297,9 +311,18 @@ class GifRecorder:
             self._recording = False
         if not self.frames:
             raise ValueError("no frames recorded")
-        frames = [f.convert("P", palette=Image.Palette.ADAPTIVE, colors=128) for f in self.frames]
-        frames[0].save(str(self.path), format="GIF", save_all=True, append_images=frames[1:],
-                       duration=self.frame_ms, loop=0, optimize=False, disposal=1)
+        worker, self._worker = self._worker, None
+        if worker is not None and worker.finish(len(self.frames)):
+            return self.path
+        now = _state(self.sim.client, self._joints)
+        try:
+            images = []
+            for state in self.frames:
+                _set_state(self.sim.client, state)
+                images.append(render(self.sim, self.camera, self.overlays, shadow=self.shadow))
+        finally:
+            _set_state(self.sim.client, now)
+        write_gif(images, self.path, self.frame_ms)
         return self.path
 
     def __enter__(self) -> "GifRecorder":
@@ -307,3 +330,125 @@ class GifRecorder:
 
     def __exit__(self, *exc) -> None:
         self.save()
+
+
+def write_gif(images: Sequence[Image.Image], path: str | Path, frame_ms: int) -> None:
+    """An animated GIF of the images (an adaptive 128-colour palette each), `frame_ms` a frame, looping."""
+    frames = [f.convert("P", palette=Image.Palette.ADAPTIVE, colors=128) for f in images]
+    frames[0].save(str(path), format="GIF", save_all=True, append_images=frames[1:], duration=frame_ms, loop=0,
+                   optimize=False, disposal=1)
+
+
+def _moving_joints(client: int) -> tuple[tuple[int, tuple[int, ...]], ...]:
+    """Every body of the world and the indices of its joints that move (not fixed)."""
+    out = []
+    for i in range(pb.getNumBodies(physicsClientId=client)):
+        b = pb.getBodyUniqueId(i, physicsClientId=client)
+        joints = tuple(j for j in range(pb.getNumJoints(b, physicsClientId=client))
+                       if pb.getJointInfo(b, j, physicsClientId=client)[2] != pb.JOINT_FIXED)
+        out.append((b, joints))
+    return tuple(out)
+
+
+def _state(client: int, joints) -> tuple:
+    """What a frame shows: each body's base pose and its moving joints' positions."""
+    out = []
+    for b, js in joints:
+        pos, orn = pb.getBasePositionAndOrientation(b, physicsClientId=client)
+        q = tuple(s[0] for s in pb.getJointStates(b, js, physicsClientId=client)) if js else ()
+        out.append((b, pos, orn, js, q))
+    return tuple(out)
+
+
+def _set_state(client: int, state: tuple) -> None:
+    for b, pos, orn, js, q in state:
+        pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=client)
+        for j, x in zip(js, q):
+            pb.resetJointState(b, j, x, physicsClientId=client)
+
+
+class _RenderWorker:
+    """The renderer process of a GifRecorder: forked with a copy of the world, it renders each state it is sent
+    and writes the GIF when told the number of frames; `send` and `finish` say False when it failed."""
+
+    def __init__(self, proc, conn) -> None:
+        self.proc, self.conn = proc, conn
+
+    @classmethod
+    def start(cls, recorder: GifRecorder) -> "_RenderWorker | None":
+        import multiprocessing as mp
+        import os
+
+        if not recorder.fork or not hasattr(os, "fork"):
+            return None
+        try:
+            ctx = mp.get_context("fork")
+            states = ctx.Queue()  # a feeder thread sends: the physics loop never waits for the renderer
+            parent, child = ctx.Pipe()
+            args = (states, child, recorder.sim, recorder.camera, recorder.overlays, recorder.shadow,
+                    str(recorder.path), recorder.frame_ms)
+            proc = ctx.Process(target=_render_frames, args=args, daemon=True, name="affpddl-gif")
+            proc.start()
+        except (OSError, ValueError):
+            return None
+        child.close()
+        worker = cls(proc, parent)
+        worker.states = states
+        return worker
+
+    def send(self, state: tuple) -> bool:
+        if not self.proc.is_alive():
+            self._stop()
+            return False
+        self.states.put(state)
+        return True
+
+    def finish(self, n: int) -> bool:
+        """Tell the renderer to write the GIF of `n` frames; True when it did."""
+        ok = False
+        try:
+            self.states.put(("save", n))
+            while self.proc.is_alive() or self.conn.poll():
+                if self.conn.poll(0.2):
+                    ok = self.conn.recv() == ("saved", n)
+                    break
+        except (OSError, ValueError, EOFError):
+            ok = False
+        self._stop()
+        return ok
+
+    def _stop(self) -> None:
+        try:
+            self.conn.close()
+            self.states.close()
+        except OSError:
+            pass
+        self.proc.join(5)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join()
+
+
+def _render_frames(states, conn, sim: SimWorld, camera: Camera, overlays, shadow: bool, path: str,
+                   frame_ms: int) -> None:
+    """The renderer process's body (see _RenderWorker)."""
+    images: list[Image.Image] = []
+    try:
+        while True:
+            msg = states.get()
+            if isinstance(msg, tuple) and len(msg) == 2 and msg[0] == "save":
+                if msg[1] != len(images) or not images:
+                    conn.send(("failed", len(images)))
+                    return
+                write_gif(images, path, frame_ms)
+                conn.send(("saved", len(images)))
+                return
+            _set_state(sim.client, msg)
+            images.append(render(sim, camera, overlays, shadow=shadow))
+    except (EOFError, OSError):
+        return
+    except Exception as exc:  # reported as a failed save; the recorder then renders in its own process
+        try:
+            conn.send(("failed", repr(exc)))
+        except OSError:
+            pass
