@@ -67,11 +67,11 @@ def code_tag(files: tuple[str | Path, ...], dists: tuple[str, ...]) -> str:
     """A digest of `files` (the analysis code) and of the installed versions of `dists`, with this format."""
     k = (tuple(str(f) for f in files), dists)
     if k not in _TAGS:
-        from importlib.metadata import PackageNotFoundError, version
-
         h = hashlib.sha1(f"format={FORMAT};".encode())
         for f in files:
             h.update(Path(f).read_bytes())
+        if dists:  # importlib.metadata costs ~30 ms to import: not on the path of `check`
+            from importlib.metadata import PackageNotFoundError, version
         for dist in dists:
             try:
                 h.update(f"{dist}={version(dist)};".encode())

@@ -254,7 +254,7 @@ def _write(text: str, output: str | None) -> None:
     "--format", "fmt", type=click.Choice(["bt", "plan", "json"]), default="bt", show_default=True,
     help="bt: BehaviorTree.CPP v4 XML; plan: an IPC plan (the order the tree's actions tick); json: plan and statistics.",
 )
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
@@ -419,7 +419,7 @@ def _render_semantic(task: Task, result, fmt: str) -> str:
 @click.argument("domain", type=click.Path(dir_okay=False))
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after this many expansions (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
@@ -485,7 +485,8 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
 @click.option("--gif", "gif_file", type=click.Path(dir_okay=False), help="Record the run as an animated GIF.")
 @click.option("--replans", type=click.IntRange(min=0), default=2, show_default=True,
               help="Re-plan from the observed state at most this many times when the tree fails.")
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, each time (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3): the first plan's counted from the start of the run, "
+                   "each re-plan's from its own start.")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Planning expansion limit (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @click.option("--ignore-collisions", is_flag=True,
@@ -559,7 +560,7 @@ def _floats(text: str | None, n: int, what: str):
 @click.option("--eye", help="Camera position x,y,z (default: front-left, above).")
 @click.option("--target", help="Point the camera looks at, x,y,z (default: the scene's centre).")
 @click.option("--size", default="800,600", show_default=True, help="Image width,height in pixels.")
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, from the start of the run (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
 @_cache_option
