@@ -322,7 +322,7 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
 
     # --timeout counts from the process's start (imports and geometry included), as the user's clock does
     deadline = Deadline(timeout, start=started())
-    built = []
+    built, expanders = [], []
 
     def run():
         deadline.check("before the scene's geometry was built")
@@ -340,11 +340,11 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
         deadline.check("while the scene's geometry was built")
         expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions,
                             started=started())
-        built.append(expander)
+        expanders.append(expander)
         _stage("planning", lambda: f"{expander.stats.expanded} expansions")
         return expander.solve()
 
-    result = _search(lambda: _within(deadline, run, lambda: getattr(built[-1] if built else None, "stats", None)),
+    result = _search(lambda: _within(deadline, run, lambda: expanders[0].stats if expanders else None),
                      domain_file, allow_none=explain)
     backend = built[0]
     return result, backend
