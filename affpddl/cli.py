@@ -19,7 +19,7 @@ from affpddl import __version__, exitcodes
 from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity
 from affpddl.export import domain_text, plain_domain, plain_problem, problem_text
 from affpddl.frontend import Task, load
-from affpddl.progress import STARTED, Progress
+from affpddl.progress import STARTED, Progress, process_start
 
 
 class _Exit(Exception):
@@ -111,7 +111,7 @@ class _Program(click.Group):
     do)."""
 
     def main(self, args=None, *rest, **kwargs):
-        _run_start[0] = STARTED if args is None else time.monotonic()
+        _run_start[0] = process_start() if args is None else time.monotonic()
         return super().main(args, *rest, **kwargs)
 
 

@@ -9,9 +9,9 @@ A stage is one line, `affpddl: planning (12 expansions, 3.4 s)`, rewritten in pl
 daemon thread that calls the stage's `detail()` (which reads a counter of the work in progress: it must be cheap
 and must not change anything), and erased when the next stage starts or by `done()`.  When standard error is
 not a terminal (a pipe, a file, a test) nothing is ever written, and no thread is started, so what a command
-prints there is exactly its diagnostics.  The run's start (`STARTED`) is the process's own start where the
-system tells it (Linux: /proc/self/stat), else this module's import: `--timeout` counts from there, and so
-does the elapsed time shown.
+prints there is exactly its diagnostics.  `process_start()` is the process's own start where the system tells
+it (Linux: /proc/self/stat), else this module's import (`STARTED`): the command line's `--timeout` counts from
+there, and so does the elapsed time shown.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import sys
 import threading
 import time
 
-__all__ = ["Progress", "STARTED", "started"]
+__all__ = ["Progress", "STARTED", "started", "process_start"]
 
 
 def _process_start() -> float:
@@ -37,7 +37,18 @@ def _process_start() -> float:
     return now - age if 0.0 <= age < 600.0 else now  # a value beyond that is not to be believed
 
 
-STARTED = _process_start()
+STARTED = time.monotonic()  # this module's import; `process_start()` asks the system for the process's own
+
+
+def process_start() -> float:
+    """When this process started, on the `time.monotonic()` clock (read once)."""
+    global _PROCESS_START
+    if _PROCESS_START is None:
+        _PROCESS_START = min(_process_start(), STARTED)
+    return _PROCESS_START
+
+
+_PROCESS_START: float | None = None
 
 
 def started() -> float:
@@ -109,7 +120,7 @@ class Progress:
             extra = self._detail() if self._detail is not None else None
         except Exception:  # a counter read mid-update: shown next time
             extra = None
-        elapsed = time.monotonic() - STARTED
+        elapsed = time.monotonic() - (_PROCESS_START if _PROCESS_START is not None else STARTED)
         text = f"affpddl: {self._label} ({(extra + ', ') if extra else ''}{elapsed:.1f} s)"
         width = max(self._shown, len(text))
         self.stream.write("\r" + text.ljust(width))

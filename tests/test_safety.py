@@ -313,6 +313,8 @@ def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain,
     search_path = {Path(os.path.abspath(ROOT / p)).resolve() for p in report["path"]}
     for raw, mode, flags in report["seen"]:
         path = Path(os.path.abspath(ROOT / raw)).resolve() if not os.path.isabs(raw) else Path(raw).resolve()
+        if raw.startswith("/proc/self/") and not any(c in mode for c in "wxa+"):
+            continue  # the process's own status (its start time, for --timeout)
         if _under(path, [cache_dir]):
             in_cache.append(path)
             continue
