@@ -347,6 +347,11 @@ def import_rows(row) -> None:
     for name, code in IMPORTS.items():
         cpu = sorted(child([sys.executable, "-c", code], 120)["cpu"] for _ in range(3))[1]
         row(f"import time: {name}", "report", f"{cpu:.3f} s CPU ({cpu - base:.3f} s beyond python)", None)
+    for name, args in (("check", ["check", str(DOMAIN), str(ROOT / "problems" / "push-screwdriver.pddl")]),
+                       ("classical plan", ["plan", str(ROOT / "domains" / "blocks.pddl"),
+                                           str(ROOT / "problems" / "sussman.pddl")])):
+        cpu = sorted(child(affpddl_command() + args, 120)["cpu"] for _ in range(3))[1]
+        row(f"whole command: {name}", "report", f"{cpu:.3f} s CPU (the grammar's tables from the cache)", None)
 
 
 SIM_PROBE = r"""
