@@ -284,8 +284,8 @@ def _under(path: Path, roots) -> bool:
     return any(path == r or r in path.parents for r in roots)
 
 
-@pytest.mark.parametrize("no_cache", [False, True], ids=["cache", "no-cache"])
-@pytest.mark.parametrize("command", ["check", "plan"])
+@pytest.mark.parametrize("command, no_cache", [("check", False), ("plan", False), ("plan", True)],
+                         ids=["check", "plan", "plan-no-cache"])  # check builds no geometry: no --no-cache
 @pytest.mark.parametrize("domain, problem", [
     ("domains/blocks.pddl", "problems/sussman.pddl"),
     ("domains/tooluse.pddl", "problems/push-screwdriver.pddl"),
@@ -293,8 +293,6 @@ def _under(path: Path, roots) -> bool:
 def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain, problem, no_cache):
     # The files are read before the search (the scene's geometry when the backend is built); the
     # limit only bounds the test's time (exit 3 is fine).  The analysis cache is a fresh folder of this test's.
-    if no_cache and command == "check":
-        pytest.skip("check builds no geometry and has no --no-cache")
     cache_dir = (tmp_path / "analysis-cache").resolve()
     limit = ["--timeout", "10"] if command == "plan" else []
     flags = ["--no-cache"] if no_cache else []
