@@ -8,8 +8,8 @@ line and a caret, and ends with exit code 2 (see affpddl.exitcodes).
 from __future__ import annotations
 
 import sys
+import time
 import traceback
-from contextlib import contextmanager
 from functools import wraps
 from pathlib import Path
 
@@ -19,6 +19,7 @@ from affpddl import __version__, exitcodes
 from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity
 from affpddl.export import domain_text, plain_domain, plain_problem, problem_text
 from affpddl.frontend import Task, load
+from affpddl.progress import STARTED, Progress, process_start
 
 
 class _Exit(Exception):
@@ -38,8 +39,12 @@ def _command(fn):
     def run(*args, **kwargs):
         ctx = click.get_current_context()
         debug = ctx.find_root().params.get("debug", False)
+        _progress[0] = Progress.for_stderr()
         try:
-            fn(*args, **kwargs)
+            try:
+                fn(*args, **kwargs)
+            finally:
+                _progress[0].done()
         except DiagnosticError as exc:
             _print_diagnostics(exc.diagnostics)
             errors = sum(1 for d in exc.diagnostics if d.is_error)
@@ -66,13 +71,59 @@ def _command(fn):
     return run
 
 
+_progress = [Progress()]  # the running command's (affpddl.progress: shown only on a terminal)
+
+
+def _stage(label: str, detail=None) -> None:
+    _progress[0].stage(label, detail)
+
+
 def _load(domain: str, problem: str | None) -> Task:
+    _stage("parsing")
     task = load(domain, problem)
     _print_diagnostics(task.diagnostics)
     return task
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+def _cache_option(fn):
+    """`--no-cache` on a command that builds geometry: the analysis cache (affpddl.cache) off while it runs."""
+
+    @click.option("--no-cache", "no_cache", is_flag=True,
+                  help="Neither read nor write the analysis cache (shape analyses kept by geometry in "
+                       "$AFFPDDL_CACHE_DIR, else $XDG_CACHE_HOME/affpddl or ~/.cache/affpddl; "
+                       "AFFPDDL_CACHE_DIR=off turns it off for good).")
+    @wraps(fn)
+    def run(*args, no_cache: bool = False, **kwargs):
+        from affpddl import cache
+
+        cache.disable(no_cache)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            cache.disable(False)
+
+    return run
+
+
+class _Program(click.Group):
+    """The command group; records when the run started: the process's start when it is the program (called with
+    the process's own arguments), else when the call began (a command run in-process, as tests and the benchmarks
+    do)."""
+
+    def main(self, args=None, *rest, **kwargs):
+        _run_start[0] = process_start() if args is None else time.monotonic()
+        return super().main(args, *rest, **kwargs)
+
+
+_run_start = [STARTED]
+
+
+def started() -> float:
+    """When this run started (time.monotonic()): `--timeout` counts from there."""
+    return _run_start[0]
+
+
+@click.group(cls=_Program, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(__version__, prog_name="affpddl")
 @click.option("--debug", is_flag=True, help="Show a traceback when affpddl itself fails (exit code 70).")
 def main(debug: bool) -> None:
@@ -218,17 +269,13 @@ def _write(text: str, output: str | None) -> None:
     "--format", "fmt", type=click.Choice(["bt", "plan", "json"]), default="bt", show_default=True,
     help="bt: BehaviorTree.CPP v4 XML; plan: an IPC plan (the order the tree's actions tick); json: plan and statistics.",
 )
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
-@click.option(
-    "--cache-dir", type=click.Path(file_okay=False),
-    help="Keep the tools' shape analyses (convex parts, superquadrics) in this folder and reuse them in later runs "
-         "(off by default: then nothing but the input files and the meshes they name is read).",
-)
 @_command
+@_cache_option
 def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None,
-         allow_code: bool, cache_dir: str | None) -> None:
+         allow_code: bool) -> None:
     """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
 
     Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
@@ -244,31 +291,20 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
 
     task = _load(domain, problem)
     if task.domain.attachments:
-        with _shape_cache(cache_dir):
-            result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
+        result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
         _write(_render_semantic(task, result, fmt), output)
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
         return
-    result = _search(lambda: plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions), problem)
+    from affpddl.planner.limits import Deadline
+
+    _stage("planning")
+    result = _search(lambda: plan_task(task.domain, task.problem, max_expansions=max_expansions,
+                                       deadline=Deadline(timeout, start=started())), problem)
+    _progress[0].done()
     _write(render_plan(task.domain, task.problem, result, fmt), output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
-
-
-@contextmanager
-def _shape_cache(folder: str | None):
-    """Shape analyses kept in `folder` while the block runs (affpddl.semattach.shapes.parts); None: in memory only."""
-    if folder is None:
-        yield
-        return
-    from affpddl.semattach.shapes.parts import set_disk_cache
-
-    set_disk_cache(folder)
-    try:
-        yield
-    finally:
-        set_disk_cache(None)
 
 
 def _search(run, file: str, allow_none: bool = False):
@@ -280,10 +316,12 @@ def _search(run, file: str, allow_none: bool = False):
     try:
         result = run()
     except SearchLimit as exc:
+        _progress[0].done()
         click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
         raise _Exit(exitcodes.LIMIT) from None
     except GroundingError as exc:
         raise DiagnosticError([Diagnostic.at_file(file, str(exc))]) from None
+    _progress[0].done()
     if not result.found and not allow_none:
         click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
         raise _Exit(exitcodes.NO_PLAN)
@@ -295,15 +333,84 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result and the
     backend that answered its attachments (its notes explain the geometric decisions). With `explain`, a
     search that finds no plan returns its result (the trace says why) instead of ending the command."""
-    from affpddl.planner.expansion import Expander
-    from affpddl.semattach.interface import backend_for
+    from affpddl.planner.limits import Deadline
 
-    backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
-                          ignore_collisions=ignore_collisions)
-    world = getattr(getattr(backend, "builtin", None), "world", None)
-    _print_diagnostics(Diagnostic(Severity.WARNING, span, message) for message, span in getattr(world, "repairs", ()))
-    expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
-    return _search(expander.solve, domain_file, allow_none=explain), backend
+    # --timeout counts from the process's start (imports and geometry included), as the user's clock does
+    deadline = Deadline(timeout, start=started())
+    built, expanders = [], []
+
+    def run():
+        deadline.check("before the scene's geometry was built")
+        _stage("geometry: the scene and the robot")
+        from affpddl.planner.expansion import Expander
+        from affpddl.semattach.interface import backend_for
+
+        backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
+                              ignore_collisions=ignore_collisions)
+        built.append(backend)
+        world = getattr(getattr(backend, "builtin", None), "world", None)
+        _progress[0].done()
+        _print_diagnostics(Diagnostic(Severity.WARNING, span, message)
+                           for message, span in getattr(world, "repairs", ()))
+        deadline.check("while the scene's geometry was built")
+        expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions,
+                            started=started())
+        expanders.append(expander)
+        _stage("planning", lambda: f"{expander.stats.expanded} expansions")
+        return expander.solve()
+
+    result = _search(lambda: _within(deadline, run, lambda: expanders[0].stats if expanders else None),
+                     domain_file, allow_none=explain)
+    backend = built[0]
+    return result, backend
+
+
+class _Overrun(BaseException):
+    """The time limit, raised by the alarm in whatever was running (a BaseException: no `except Exception` in
+    the geometry code can take it for a failed query)."""
+
+
+def _within(deadline, run, stats):
+    """`run()`, interrupted by an alarm shortly after `deadline` (`--timeout`) when the cooperative checks (before
+    each predicate, between expansions) come too late: inside a long geometric query or the scene's geometry
+    being built.  A call into compiled code is interrupted when it returns, an import when it is done.  Only in
+    the main thread of a system with `setitimer`; elsewhere the cooperative checks alone."""
+    import signal
+    import threading
+
+    from affpddl.planner.limits import SearchLimit, SearchStats
+
+    remaining = deadline.remaining()
+    if remaining is None or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        return run()
+
+    armed = [True]
+
+    def alarm(signum, frame):
+        # never inside an import (a half-imported module would stay broken in sys.modules; trimesh's optional
+        # imports even take any BaseException for a missing library): the timer fires again every 20 ms, so
+        # the limit lands when the import is done, or after code that swallowed it
+        if not armed[0]:
+            return
+        f = frame
+        while f is not None:
+            if f.f_code.co_filename.startswith("<frozen importlib"):
+                return
+            f = f.f_back
+        raise _Overrun()
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    try:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, remaining + 0.05 + 0.02 * deadline.seconds, 0.02)
+            return run()
+        finally:
+            armed[0] = False
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+    except _Overrun:
+        signal.signal(signal.SIGALRM, previous)
+        raise SearchLimit(f"the time limit ({deadline.seconds:g} s) was reached", stats() or SearchStats()) from None
 
 
 def _render_semantic(task: Task, result, fmt: str) -> str:
@@ -327,10 +434,11 @@ def _render_semantic(task: Task, result, fmt: str) -> str:
 @click.argument("domain", type=click.Path(dir_okay=False))
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after this many expansions (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
+@_cache_option
 def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_code: bool) -> None:
     """Plan, and print the reasoning step by step as the thesis lists it: which
     condition failed, its RelationTuples, which dispositions can change, which
@@ -393,13 +501,15 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
 @click.option("--gif-size", default="320,240", show_default=True, help="The GIF's width,height in pixels.")
 @click.option("--replans", type=click.IntRange(min=0), default=2, show_default=True,
               help="Re-plan from the observed state at most this many times when the tree fails.")
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, each time (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3): the first plan's counted from the start of the run, "
+                   "each re-plan's from its own start.")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Planning expansion limit (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @click.option("--ignore-collisions", is_flag=True,
               help="Diagnostic: plan and move as if a held tool had no collision geometry (the arm still avoids "
                    "obstacles); physics alone decides whether the tool passes.")
 @_command
+@_cache_option
 def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, max_expansions, allow_code,
              ignore_collisions) -> None:
     """Plan, then run the tree in BehaviorTree.CPP with its leaves acting in a PyBullet world of the scene.
@@ -436,11 +546,14 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
                                  regions=task_regions(backend, task.problem))
             recorder = GifRecorder(sim, gif_file, camera=camera, width=gif_w, height=gif_h, robot_alpha=0.5)
         executor = _captioned(Executor, recorder)(task.domain, task.problem, backend, sim, timeout=timeout)
+        _stage("simulating", lambda: f"{sim.time:.1f} s simulated")
         try:
             outcome = executor.execute(replans=replans, first=result)
         finally:
             if recorder is not None:
+                _stage("writing the GIF")
                 recorder.save()
+    _progress[0].done()
     for n, run in enumerate(outcome.runs, 1):
         label = "tree" if n == 1 else f"tree {n} (re-planned)"
         click.echo(f"{label}: {run.status.lower()}; executed: {', '.join(run.executed) or 'nothing'}"
@@ -498,7 +611,7 @@ def _floats(text: str | None, n: int, what: str):
 @click.option("--eye", help="Camera position x,y,z (default: front-left, above).")
 @click.option("--target", help="Point the camera looks at, x,y,z (default: the scene's centre).")
 @click.option("--size", default="800,600", show_default=True, help="Image width,height in pixels.")
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, from the start of the run (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @click.option("--inset", is_flag=True, help="Add a panel on the right (the picture gets wider): a top-down view of "
                                             "the task region with a scale bar, and the colours' key.")
@@ -506,6 +619,7 @@ def _floats(text: str | None, n: int, what: str):
 @click.option("--opaque-robot", is_flag=True, help="Draw the robot opaque (by default it is translucent).")
 @click.option("--tree-collapse", is_flag=True, help="In the tree picture, draw each PPA as one box.")
 @_command
+@_cache_option
 def render(domain, problem, output, tree_file, eye, target, size, timeout, allow_code, inset, whole, opaque_robot,
            tree_collapse) -> None:
     """Plan, and draw the scene: the tool prototype (its length and width from Algorithm 1) at the hardest

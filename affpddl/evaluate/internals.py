@@ -42,11 +42,14 @@ class Planned:
 
 
 def use_shape_cache(folder: str) -> None:
-    """Keep the tools' shape analyses (convex parts, superquadrics) in `folder`, as `plan --cache-dir` does:
-    shared by the workers (each file is written whole, then renamed) and by a resumed run."""
-    from affpddl.semattach.shapes.parts import set_disk_cache
+    """Keep the analysis cache (affpddl.cache: the tools' convex parts and superquadrics) in `folder` for the
+    rest of this worker process: shared by the workers (each entry is written whole, then renamed) and by a
+    resumed run, and independent of the user's own cache."""
+    import os
 
-    set_disk_cache(folder)
+    from affpddl import cache
+
+    os.environ[cache.ENV] = str(folder)
 
 
 def _timed(backend, clock: list) -> None:

@@ -6,7 +6,7 @@ OUT/ after a run (docs/evaluate.md):
     problems/        every cell's problem, and its perturbed starts (CELL.pK.pddl): each one can be run alone,
                      `affpddl simulate OUT/domain.pddl OUT/problems/CELL.pddl`
     meshes/          copies of a mesh family's files, named by their hash (the problems refer to them)
-    cache/           the tools' shape analyses, shared by the workers and by a resumed run (`plan --cache-dir`)
+    cache/           the tools' shape analyses, shared by the workers and by a resumed run (the analysis cache, `affpddl.cache`, pointed there)
     trials.jsonl     one JSON line per finished trial, appended as trials finish
     summary.json, summary.md, heatmap-TEMPLATE.png, times.png   (affpddl.evaluate.report)
 
