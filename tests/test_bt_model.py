@@ -162,8 +162,15 @@ def test_ppa_without_preconditions():
 def test_ppa_brought_down_and_alternatives():
     linked = Action("pull", PULL.ports, link="3")
     tree = ppa([REACH], [HAND], AUGMENT, brought_down=[linked], attempts=3)
-    chain = Sequence([Sequence([HAND, AUGMENT], reactive=True), linked], reactive=False)
-    assert tree == Fallback([REACH, RetryUntilSuccessful(chain, 3)], reactive=True)
+    # The brought-down action runs only when the postconditions do not hold after the action, in a
+    # non-reactive Fallback: nothing halts it once started (and nothing starts it when they hold).
+    chain = Sequence(
+        [Fallback([REACH, Sequence([HAND, AUGMENT], reactive=True)], reactive=True),
+         Fallback([REACH, linked], reactive=False)],
+        reactive=False,
+    )
+    assert tree == RetryUntilSuccessful(chain, 3)
+    assert ppa([REACH], [HAND], AUGMENT, brought_down=[linked], name="n") == Sequence(chain.children, reactive=False, name="n")
     # Alternatives without anything brought down retry the reactive sequence.
     assert ppa([REACH], [HAND], AUGMENT, attempts=-1) == Fallback(
         [REACH, RetryUntilSuccessful(Sequence([HAND, AUGMENT], reactive=True), -1)], reactive=True

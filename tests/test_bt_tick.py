@@ -121,8 +121,9 @@ class Grasps(NamedTuple):
 
 
 def retry_grasps() -> Scenario:
-    """ReactiveFallback(objectAtPose, Retry(3, Sequence(augment, pull*))): the
-    first alternative (grasp) fails, the second works."""
+    """Retry(3, Sequence(ReactiveFallback(objectAtPose, augment),
+    Fallback(objectAtPose, pull*))): the first alternative (grasp) fails, the
+    second works."""
     root = ppa(
         [cond("objectAtPose", "?o ?p", "can p1")],
         [],
@@ -303,9 +304,9 @@ def test_retry_over_grasps_whose_first_fails():
     status, executed, trace = run_scenario(retry_grasps())
     assert status == S
     assert [a.id for a in executed] == ["augment", "augment", "pull"]
-    retry = "ReactiveFallback/RetryUntilSuccessful"
-    augment = f"{retry}/Sequence/augment(fetch,umbrella)"
-    pull = f"{retry}/Sequence/pull(can,p1,fetch)*1"
+    retry = "RetryUntilSuccessful"
+    augment = f"{retry}/Sequence/ReactiveFallback/augment(fetch,umbrella)"
+    pull = f"{retry}/Sequence/Fallback/pull(can,p1,fetch)*1"
     assert [t.status for t in trace] == [R, R, R, R, S]
     assert [(t.statuses.get(augment), t.statuses.get(pull), t.statuses.get(retry)) for t in trace] == [
         (R, None, R),
@@ -343,14 +344,16 @@ def test_figure_6_5_runs_augment_then_pull():
     assert status == S
     assert [key(a) for a in executed] == ["augment(fetch,umbrella)", "pull(can,p1,fetch)"]
     upper = "Goal/ReactiveFallback/ReactiveSequence"
-    down = f"{upper}/ReactiveFallback/RetryUntilSuccessful/Sequence/pull(can,p1,fetch)*3"
-    # The brought-down pull starts after Augment; at the next tick the PPA's
-    # postconditions hold, so it is halted and its linked counterpart runs.
-    assert trace[1].statuses[down] == R
-    assert trace[2].statuses[down] == I
-    assert trace[2].statuses[f"{upper}/ReactiveFallback/PostConditionTree"] == S
-    assert trace[2].statuses[f"{upper}/pull(can,p1,fetch)*3"] == R
-    assert len(trace) == 4
+    down = f"{upper}/RetryUntilSuccessful/Sequence/Fallback/pull(can,p1,fetch)*3"
+    after = f"{upper}/RetryUntilSuccessful/Sequence/Fallback/PostConditionTree"
+    # Augment finishes in tick 1; the PPA's postconditions are checked again at
+    # once and hold, so the brought-down pull is not started: its linked
+    # counterpart in the upper level runs, once, and nothing is ever halted.
+    assert trace[1].statuses[after] == S
+    assert all(t.statuses.get(down) is None for t in trace)
+    assert trace[1].statuses[f"{upper}/pull(can,p1,fetch)*3"] == R
+    assert all(status != I for t in trace for status in t.statuses.values())
+    assert len(trace) == 3
 
 
 def test_an_action_before_another_in_a_reactive_sequence_never_ends():

@@ -17,7 +17,9 @@ node's name.
 SimpleConditions calling `condition_fn(leaf, state)`; actions are
 StatefulActions whose `onStart` returns RUNNING and whose `onRunning` calls
 `action_fn(leaf, state)` (None: FAILURE), so an action takes one tick, as in
-tick.py.  The tree is ticked with `tick_exactly_once` (BT.CPP's
+tick.py -- or, with `action_ticks=n`, returns RUNNING from `onRunning` n-1
+times first, as a robot's action stays RUNNING while it moves (the state
+changes when it finishes; a halted action changes nothing).  The tree is ticked with `tick_exactly_once` (BT.CPP's
 EXACTLY_ONCE: no extra tick when a node asks to be woken up, which is what
 makes a tick here one tick of tick.py).  The trace has the leaves' events only
 (the binding shows no other node's status): each condition's result, an
@@ -53,9 +55,13 @@ def run_in_btcpp(
     action_fn: ActionFn,
     state: Any,
     max_ticks: int = 1000,
+    action_ticks: int = 1,
 ) -> Outcome:
     """Tick `tree` in BT.CPP from `state` until the root returns SUCCESS or
-    FAILURE, at most `max_ticks` times; see `tick.run`."""
+    FAILURE, at most `max_ticks` times; see `tick.run`.  Each action takes
+    `action_ticks` ticks after the one that starts it."""
+    if action_ticks < 1:
+        raise ValueError(f"action_ticks must be >= 1, not {action_ticks}")
     leaves: dict[str, m.Leaf] = {path: n for path, n in m.walk(tree) if isinstance(n, m.LEAVES)}
     box: dict[str, Any] = {"state": state, "error": None}
     executed: list[m.Action] = []
@@ -77,11 +83,17 @@ def run_in_btcpp(
         events.append((path, Status.SUCCESS if ok else Status.FAILURE))
         return btpy.NodeStatus.SUCCESS if ok else btpy.NodeStatus.FAILURE
 
+    running: dict[str, int] = {}  # path -> the ticks an action has run since its start
+
     def start(path: str):
         events.append((path, Status.RUNNING))
+        running[path] = 0
         return btpy.NodeStatus.RUNNING
 
     def finish(path: str):
+        running[path] += 1
+        if running[path] < action_ticks:
+            return btpy.NodeStatus.RUNNING
         leaf = leaves[path]
         new_state = action_fn(leaf, box["state"])
         if new_state is None:

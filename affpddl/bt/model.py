@@ -44,23 +44,35 @@ through behaviortreepy; see notes/btcpp.md and tests/test_bt_btcpp.py):
   first action (which the halting reset to IDLE) and halt the second one, for
   ever (measured: the pair alternates start/halt and the tree never ends).
 * Hence the one variant of the shape: when actions are brought down after the
-  action (Algorithm 2 line 38, "chained" after it), the chain is
-  ``Sequence(ReactiveSequence(pre..., action), brought_down...)``, a Sequence
-  **with memory**.  The action's preconditions are watched while the action
-  runs, not afterwards: an action may well falsify its own preconditions
-  (Augment grasps a tool: the hand is no longer empty), and the brought-down
-  action has its own preconditions in the upper level.  The memory keeps the
-  finished action from being restarted while the brought-down one runs.
+  action (Algorithm 2 line 38, "chained" after it), the PPA is
+
+      Sequence(ReactiveFallback(post, ReactiveSequence(pre..., action)),
+               Fallback(post, brought_down...))
+
+  a Sequence **with memory** whose second child runs the brought-down actions
+  only when the postconditions do not hold after the action.  The action's
+  preconditions and the postconditions are watched while the action runs
+  (PA-BT: post true halts it, a precondition false halts it), not afterwards:
+  an action may well falsify its own preconditions (Augment grasps a tool: the
+  hand is no longer empty).  When the postconditions hold after the action --
+  the planner predicted they would -- nothing is brought down at run time: the
+  upper level goes on to the linked counterpart, guarded by its own
+  preconditions.  When they do not hold (the grasp turned out otherwise), the
+  brought-down action runs, and the non-reactive Fallback and the memory keep
+  it running to its end: no postcondition turning true halts it.
+* Why not ``ReactiveFallback(post, Sequence(ReactiveSequence(pre..., action),
+  brought_down...))``, the shape written before: with asynchronous leaves the
+  brought-down action started in the tick its predecessor finished, before the
+  postconditions were checked again; at the next tick they held, the
+  ReactiveFallback halted it, and its linked counterpart in the upper level
+  started the same motion again (start, halt, start -- measured in BT.CPP with
+  StatefulActionNodes, tests/test_async_leaves.py).  A robot would cancel a
+  motion and send it again.
 * Alternatives (another grasp, another tool: the thesis's "retry all the
   actions of a sequence until the final action returns a success") are
-  `RetryUntilSuccessful` around that chain (``attempts`` > 1): a failure of
-  the brought-down action restarts the chain from the action, whose
-  preconditions are checked again.
-* The PPA's postconditions are still watched while the chain runs: when they
-  hold after the action, the ReactiveFallback halts the chain and the upper
-  level goes on to the brought-down action's linked counterpart.  With the
-  link, the two are one action; the order of the actions that complete is the
-  same.
+  `RetryUntilSuccessful` around that Sequence (``attempts`` > 1): a failure of
+  the brought-down action restarts it from the action, whose postconditions
+  and preconditions are checked again.
 
 Names (`port_names`, `leaf_ids`) turn PDDL names into names that BT.CPP 4 and
 Groot2 accept; the rules are in their docstrings.
@@ -466,7 +478,7 @@ def ppa(
     brought_down: Seq[Node] = (),
     attempts: int = 1,
     name: str | None = None,
-) -> Fallback:
+) -> Node:
     """A Postcondition-Precondition-Action tree (PA-BT, thesis §6, Algorithm 2):
 
         ReactiveFallback(post, ReactiveSequence(pre..., action))
@@ -474,22 +486,54 @@ def ppa(
     where `post` is the one postcondition or, for several, a
     Sequence named PostConditionTree; without preconditions the action stands
     alone in the ReactiveSequence's place.  With actions brought down after the
-    action, the last child is instead
+    action, the PPA is instead
 
-        Sequence(ReactiveSequence(pre..., action), brought_down...)
+        Sequence(ReactiveFallback(post, ReactiveSequence(pre..., action)),
+                 Fallback(post, brought_down...))
 
-    and with `attempts` > 1 (alternatives) that chain, or the
-    ReactiveSequence when nothing is brought down, is wrapped in
-    RetryUntilSuccessful(num_attempts=attempts).  The module docstring gives
-    the reasons.  `name` names the ReactiveFallback.
+    (one brought-down action stands alone, several are a Sequence), and with
+    `attempts` > 1 (alternatives) that Sequence, or the ReactiveSequence when
+    nothing is brought down, is wrapped in RetryUntilSuccessful(num_attempts=
+    attempts).  The module docstring gives the reasons.  `name` names the
+    outermost node.
     """
     post = list(postconditions)
     if not post:
         raise ValueError("a PPA needs at least one postcondition")
     post_node = post[0] if len(post) == 1 else Sequence(post, reactive=False, name="PostConditionTree")
     chain: Node = Sequence([*preconditions, action], reactive=True) if preconditions else action
-    if brought_down:
-        chain = Sequence([chain, *brought_down], reactive=False)
+    if not brought_down:
+        if attempts != 1:
+            chain = RetryUntilSuccessful(chain, attempts)
+        return Fallback([post_node, chain], reactive=True, name=name)
+    later = brought_down[0] if len(brought_down) == 1 else Sequence(list(brought_down), reactive=False)
+    parts = [Fallback([post_node, chain], reactive=True), Fallback([post_node, later], reactive=False)]
     if attempts != 1:
-        chain = RetryUntilSuccessful(chain, attempts)
-    return Fallback([post_node, chain], reactive=True, name=name)
+        return RetryUntilSuccessful(Sequence(parts, reactive=False), attempts, name=name)
+    return Sequence(parts, reactive=False, name=name)
+
+
+def map_leaves(tree: Tree, fn) -> Tree:
+    """The tree with each leaf replaced by `fn(leaf)` (a leaf), composites rebuilt around them; iterative,
+    for trees thousands of levels deep."""
+    done: dict[int, Node] = {}  # id(node) -> its replacement
+    stack: list[tuple[Node, bool]] = [(tree.root, False)]
+    while stack:
+        node, ready = stack.pop()
+        if id(node) in done:
+            continue
+        if isinstance(node, LEAVES):
+            done[id(node)] = fn(node)
+            continue
+        if not ready:
+            stack.append((node, True))
+            stack.extend((kid, False) for kid in children(node))
+            continue
+        kids = [done[id(k)] for k in children(node)]
+        if isinstance(node, (Sequence, Fallback)):
+            done[id(node)] = type(node)(kids, node.reactive, node.name)
+        elif isinstance(node, RetryUntilSuccessful):
+            done[id(node)] = RetryUntilSuccessful(kids[0], node.num_attempts, node.name)
+        else:
+            done[id(node)] = Inverter(kids[0], node.name)
+    return Tree(done[id(tree.root)], tree.id)

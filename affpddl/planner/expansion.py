@@ -118,6 +118,7 @@ class ExpansionResult:
     trace: list[Trace]
     stats: SearchStats
     reason: str = ""
+    search_tree: "Root | None" = None  # the tree found, as the search holds it (Expander.run ticks it)
 
     @property
     def found(self) -> bool:
@@ -248,8 +249,12 @@ class Expander:
             brought_down=[self.to_bt(a, nodes) for a in node.brought_down],
         )
 
-    def run(self, root: Root):
-        """Tick the tree from the initial state: (status, executed acts, evaluations, final state)."""
+    def run(self, root: Root, engine=None, **options):
+        """Tick the tree from the initial state: (status, executed acts, evaluations, final state).
+
+        `engine` has `tick.run`'s signature (by default `tick.run`; e.g.
+        `btcpp.run_in_btcpp` to tick it in BT.CPP itself), `options` are passed
+        on to it; the tree has the emitted tree's shape, every leaf linked."""
         nodes: dict[str, object] = {}
         tree = bt.Tree(self.to_bt(root, nodes))
         evaluations: list[tuple[int, bool, int]] = []  # (cond uid, literal value, actions done so far)
@@ -269,7 +274,7 @@ class Expander:
             executed.append(act)
             return self.apply(act, state)
 
-        outcome = tick.run(tree, condition_fn, action_fn, self.initial, self.max_ticks)
+        outcome = (engine or tick.run)(tree, condition_fn, action_fn, self.initial, self.max_ticks, **options)
         return outcome.status.name, executed, evaluations, outcome.trace[-1].state if outcome.trace else self.initial
 
     # ----------------------------------------------------------- the tree --
@@ -343,7 +348,8 @@ class Expander:
             return ExpansionResult(None, [], self.trace, self.stats, reason)
         status, executed, _, _ = self.run(found)
         self.trace.append(Trace("success", note=" ".join(a.text for a in executed)))
-        return ExpansionResult(self.emit(found), [(a.action.name, a.args) for a in executed], self.trace, self.stats)
+        return ExpansionResult(self.emit(found), [(a.action.name, a.args) for a in executed], self.trace, self.stats,
+                               search_tree=found)
 
     def goal_conditions(self) -> list[tuple[m.Atom, bool]]:
         out: list[tuple[m.Atom, bool]] = []

@@ -5,22 +5,28 @@
       <ReactiveFallback>
         <objectAtPose o="can" p="p1"/>
         <ReactiveSequence>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <canReachObj name="canReachObj*1" o="can" r="fetch"/>
-              <hasHook name="hasHook*2" r="fetch"/>
-            </Sequence>
-            <RetryUntilSuccessful num_attempts="3">
-              <Sequence>
+          <RetryUntilSuccessful num_attempts="3">
+            <Sequence>
+              <ReactiveFallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj name="canReachObj*1" o="can" r="fetch"/>
+                  <hasHook name="hasHook*2" r="fetch"/>
+                </Sequence>
                 <ReactiveSequence>
                   <robotHandEmpty r="fetch"/>
                   <canReachObj o="umbrella" r="fetch"/>
                   <augment r="fetch" t="umbrella"/>
                 </ReactiveSequence>
+              </ReactiveFallback>
+              <Fallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj name="canReachObj*1" o="can" r="fetch"/>
+                  <hasHook name="hasHook*2" r="fetch"/>
+                </Sequence>
                 <pull name="pull*3" o="can" p="p1" r="fetch"/>
-              </Sequence>
-            </RetryUntilSuccessful>
-          </ReactiveFallback>
+              </Fallback>
+            </Sequence>
+          </RetryUntilSuccessful>
           <hasHook name="hasHook*2" r="fetch"/>
           <isSlidable o="can"/>
           <straightLineExists o="can" p="p1"/>

@@ -11,21 +11,28 @@
               <objectAtPose o="can" p="can@0.820,0.000"/>
             </Sequence>
             <ReactiveSequence>
-              <ReactiveFallback>
-                <Sequence name="PostConditionTree">
-                  <canReachObj o="can" r="fetch"/>
-                  <hasHook name="hasHook*1" r="fetch"/>
-                  <canReachPose name="canReachPose*2" p="can@0.820,0.000" r="fetch"/>
-                </Sequence>
-                <Sequence>
+              <Sequence>
+                <ReactiveFallback>
+                  <Sequence name="PostConditionTree">
+                    <canReachObj o="can" r="fetch"/>
+                    <hasHook name="hasHook*1" r="fetch"/>
+                    <canReachPose name="canReachPose*2" p="can@0.820,0.000" r="fetch"/>
+                  </Sequence>
                   <ReactiveSequence>
                     <robotHandEmpty r="fetch"/>
                     <canReachObj o="hammer" r="fetch"/>
                     <augment r="fetch" t="hammer"/>
                   </ReactiveSequence>
+                </ReactiveFallback>
+                <Fallback>
+                  <Sequence name="PostConditionTree">
+                    <canReachObj o="can" r="fetch"/>
+                    <hasHook name="hasHook*1" r="fetch"/>
+                    <canReachPose name="canReachPose*2" p="can@0.820,0.000" r="fetch"/>
+                  </Sequence>
                   <pull name="pull*3" o="can" p="can@0.820,0.000" r="fetch"/>
-                </Sequence>
-              </ReactiveFallback>
+                </Fallback>
+              </Sequence>
               <hasHook name="hasHook*1" r="fetch"/>
               <isSlidable o="can"/>
               <straightLineExists o="can" p="can@0.820,0.000"/>

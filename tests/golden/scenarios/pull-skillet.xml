@@ -6,21 +6,28 @@
         <objectAtPose o="can" p="near"/>
         <ReactiveSequence>
           <canReachObj name="canReachObj*1" o="can" r="fetch"/>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <hasHook r="fetch"/>
-              <canReachObj name="canReachObj*1" o="can" r="fetch"/>
-              <canReachPose name="canReachPose*2" p="near" r="fetch"/>
-            </Sequence>
-            <Sequence>
+          <Sequence>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <hasHook r="fetch"/>
+                <canReachObj name="canReachObj*1" o="can" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+              </Sequence>
               <ReactiveSequence>
                 <robotHandEmpty r="fetch"/>
                 <canReachObj o="skillet" r="fetch"/>
                 <augment r="fetch" t="skillet"/>
               </ReactiveSequence>
+            </ReactiveFallback>
+            <Fallback>
+              <Sequence name="PostConditionTree">
+                <hasHook r="fetch"/>
+                <canReachObj name="canReachObj*1" o="can" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+              </Sequence>
               <pull name="pull*3" o="can" p="near" r="fetch"/>
-            </Sequence>
-          </ReactiveFallback>
+            </Fallback>
+          </Sequence>
           <isSlidable o="can"/>
           <straightLineExists o="can" p="near"/>
           <canReachPose name="canReachPose*2" p="near" r="fetch"/>

@@ -11,21 +11,28 @@
               <objectAtPose o="can" p="near"/>
             </Sequence>
             <ReactiveSequence>
-              <ReactiveFallback>
-                <Sequence name="PostConditionTree">
-                  <canReachObj o="can" r="fetch"/>
-                  <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                  <canReachPose name="canReachPose*2" p="near" r="fetch"/>
-                </Sequence>
-                <Sequence>
+              <Sequence>
+                <ReactiveFallback>
+                  <Sequence name="PostConditionTree">
+                    <canReachObj o="can" r="fetch"/>
+                    <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                    <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+                  </Sequence>
                   <ReactiveSequence>
                     <robotHandEmpty r="fetch"/>
                     <canReachObj o="stick" r="fetch"/>
                     <augment r="fetch" t="stick"/>
                   </ReactiveSequence>
+                </ReactiveFallback>
+                <Fallback>
+                  <Sequence name="PostConditionTree">
+                    <canReachObj o="can" r="fetch"/>
+                    <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                    <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+                  </Sequence>
                   <push name="push*3" o="can" p="near" r="fetch"/>
-                </Sequence>
-              </ReactiveFallback>
+                </Fallback>
+              </Sequence>
               <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
               <isSlidable o="can"/>
               <straightLineExists o="can" p="near"/>

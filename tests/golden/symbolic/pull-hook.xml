@@ -5,21 +5,28 @@
       <ReactiveFallback>
         <objectAtPose o="can" p="near"/>
         <ReactiveSequence>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <canReachObj o="can" r="fetch"/>
-              <hasHook name="hasHook*1" r="fetch"/>
-              <canReachPose name="canReachPose*2" p="near" r="fetch"/>
-            </Sequence>
-            <Sequence>
+          <Sequence>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <hasHook name="hasHook*1" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+              </Sequence>
               <ReactiveSequence>
                 <robotHandEmpty r="fetch"/>
                 <canReachObj o="skillet" r="fetch"/>
                 <augment r="fetch" t="skillet"/>
               </ReactiveSequence>
+            </ReactiveFallback>
+            <Fallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <hasHook name="hasHook*1" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+              </Sequence>
               <pull name="pull*3" o="can" p="near" r="fetch"/>
-            </Sequence>
-          </ReactiveFallback>
+            </Fallback>
+          </Sequence>
           <hasHook name="hasHook*1" r="fetch"/>
           <isSlidable o="can"/>
           <straightLineExists o="can" p="near"/>

@@ -5,21 +5,28 @@
       <ReactiveFallback>
         <objectAtPose o="can" p="beyond"/>
         <ReactiveSequence>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <canReachObj o="can" r="fetch"/>
-              <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-              <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
-            </Sequence>
-            <Sequence>
+          <Sequence>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+              </Sequence>
               <ReactiveSequence>
                 <robotHandEmpty r="fetch"/>
                 <canReachObj o="stick" r="fetch"/>
                 <augment r="fetch" t="stick"/>
               </ReactiveSequence>
+            </ReactiveFallback>
+            <Fallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+              </Sequence>
               <push name="push*3" o="can" p="beyond" r="fetch"/>
-            </Sequence>
-          </ReactiveFallback>
+            </Fallback>
+          </Sequence>
           <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
           <isSlidable o="can"/>
           <straightLineExists o="can" p="beyond"/>
