@@ -224,21 +224,76 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
       affpddl plan domain.pddl problem.pddl -o tree.xml
       affpddl plan domain.pddl problem.pddl --format plan --timeout 30
     """
+    import json
+    import time
+
     from affpddl.planner.output import render_plan
     from affpddl.planner.plan import plan_task
 
+    start = time.perf_counter()
     task = _load(domain, problem)
+    parse_seconds = time.perf_counter() - start
     if task.domain.attachments:
-        with _shape_cache(cache_dir):
-            result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
-        _write(_render_semantic(task, result, fmt), output)
+        plan = _api_plan(task, domain, problem, parse_seconds, timeout=timeout, max_expansions=max_expansions,
+                         allow_code=allow_code, cache_dir=cache_dir)
+        _write(_render_api(plan, fmt), output)
+        if fmt == "plan" and plan.objects() and output not in (None, "-"):
+            companion = str(Path(output).with_suffix(".objects.pddl"))
+            _write(plan.objects(), companion)
+            click.echo(f"wrote {companion}", err=True)
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
         return
+    start = time.perf_counter()
     result = _search(lambda: plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions), problem)
-    _write(render_plan(task.domain, task.problem, result, fmt), output)
+    search_seconds = time.perf_counter() - start
+    text = render_plan(task.domain, task.problem, result, fmt)
+    if fmt == "json":  # the one part of any format that is not byte-stable: the times
+        data = json.loads(text)
+        data["stats"] = {"times": {"parse": parse_seconds, "geometry": 0.0, "search": search_seconds},
+                         "expansions": result.stats.expanded}
+        text = json.dumps(data, indent=2) + "\n"
+    _write(text, output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
+
+
+def _api_plan(task: Task, domain: str, problem: str, parse_seconds: float, **options):
+    """affpddl.api.plan with the command line's endings: no plan exit 1, a limit exit 3 (see `_search`)."""
+    from affpddl import api
+
+    def warn(backend) -> None:
+        world = getattr(getattr(backend, "builtin", None), "world", None)
+        _print_diagnostics(Diagnostic(Severity.WARNING, span, message) for message, span in getattr(world, "repairs", ()))
+
+    loaded = api.Task(task.domain, task.problem, task.diagnostics, Path(domain), Path(problem), parse_seconds)
+    try:
+        return _search(lambda: api.plan(loaded, on_backend=warn, **options), domain)
+    except api.NoPlan as exc:
+        click.echo(f"affpddl: no plan exists: {exc.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN) from None
+
+
+def _render_api(plan, fmt: str) -> str:
+    """What `plan` writes for a domain with attachments: the tree with its ports, an IPC plan (the sampled poses
+    declared after it as comments), or JSON with the same numbers, the times and the reasoning."""
+    import json
+
+    from affpddl.planner.explain import trace_data
+
+    if fmt == "bt":
+        return plan.xml()
+    if fmt == "plan":
+        objects = plan.objects()
+        return plan.ipc() + "".join(f"; {line}\n" for line in objects.splitlines())
+    times = {"parse": plan.stats["parse_seconds"], "geometry": plan.stats["geometry_seconds"],
+             "search": plan.stats["search_seconds"]}
+    data = {"domain": plan.task.domain.name, "problem": plan.task.problem.name,
+            "plan": [{"action": s.action, "args": list(s.args)} for s in plan.steps], "length": len(plan.steps),
+            "stats": {"times": times, "expansions": plan.stats["expansions"]},
+            "geometry": plan.geometry.as_data() if plan.geometry is not None else None,
+            "trace": trace_data(plan.result.trace)}
+    return json.dumps(data, indent=2) + "\n"
 
 
 @contextmanager
@@ -289,23 +344,6 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
     _print_diagnostics(Diagnostic(Severity.WARNING, span, message) for message, span in getattr(world, "repairs", ()))
     expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
     return _search(expander.solve, domain_file, allow_none=explain), backend
-
-
-def _render_semantic(task: Task, result, fmt: str) -> str:
-    import json
-
-    from affpddl.bt.xml import to_xml
-    from affpddl.planner.explain import trace_data
-
-    if fmt == "bt":
-        return to_xml(result.tree)
-    lines = [f"({' '.join((name, *args))})" for name, args in result.plan]
-    if fmt == "plan":
-        return "\n".join(lines + [f"; cost = {len(lines)} (unit cost)"]) + "\n"
-    data = {"domain": task.domain.name, "problem": task.problem.name,
-            "plan": [{"action": name, "args": list(args)} for name, args in result.plan],
-            "length": len(result.plan), "trace": trace_data(result.trace)}
-    return json.dumps(data, indent=2) + "\n"
 
 
 @main.command()
@@ -395,25 +433,18 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     --ignore-collisions is a diagnostic: plan and move as if a held tool had no collision geometry (the arm
     still avoids obstacles), so that physics alone decides whether a tool the planner rejects would pass.
     """
-    from affpddl.bt.xml import to_xml
-    from affpddl.sim.execute import Executor
-    from affpddl.sim.render import GifRecorder
-    from affpddl.sim.world import SimWorld
+    from affpddl import api
 
     task = _load(domain, problem)
-    result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions,
-                                 ignore_collisions=ignore_collisions)
+    if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
+        raise DiagnosticError([Diagnostic.at_file(
+            domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
+    plan = _api_plan(task, domain, problem, 0.0, timeout=timeout, max_expansions=max_expansions,
+                     allow_code=allow_code, ignore_collisions=ignore_collisions)
     if tree_file:
-        _write(to_xml(result.tree), tree_file)
+        _write(plan.xml(), tree_file)
         click.echo(f"wrote {tree_file}", err=True)
-    with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
-        executor = Executor(task.domain, task.problem, backend, sim, timeout=timeout)
-        recorder = GifRecorder(sim, gif_file) if gif_file else None
-        try:
-            outcome = executor.execute(replans=replans, first=result)
-        finally:
-            if recorder is not None:
-                recorder.save()
+    outcome = api.simulate(plan.task, plan=plan, gif=gif_file, replans=replans, timeout=timeout)
     for n, run in enumerate(outcome.runs, 1):
         label = "tree" if n == 1 else f"tree {n} (re-planned)"
         click.echo(f"{label}: {run.status.lower()}; executed: {', '.join(run.executed) or 'nothing'}"

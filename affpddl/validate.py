@@ -14,6 +14,12 @@ cost increases `(total-cost)` by a number or a function's value from the
 problem's numeric :init.  After the last step the goal must hold.  The plan's
 cost is the final `(total-cost)` when the task has costs (an action with an
 `increase`, or a :metric over total-cost), else the number of steps.
+
+A predicate bound to an attachment (geometry) is not a fact of the state:
+`validate(..., oracle=fn)` asks `fn(step, atom)` for its truth before step
+`step` (1-based; len(plan) + 1 for the goal) -- e.g. the geometric backend's
+answer in the state the planner predicted there.  Without an oracle such
+atoms are read from the state like any other.
 """
 
 from __future__ import annotations
@@ -120,6 +126,8 @@ class _World:
             self.objects.setdefault(name, types)
         self.by_key = {name.lower(): name for name in self.objects}
         self._of_type: dict[tuple[str, ...], list[str]] = {}
+        self.oracle = None  # (step, atom) -> bool for attached predicates; see `validate`
+        self.step = 0
 
     def of_type(self, types: tuple[str, ...]) -> list[str]:
         found = self._of_type.get(types)
@@ -134,7 +142,10 @@ class _World:
 
     def holds(self, c: m.Condition, s: dict[str, str], state: set) -> bool:
         if isinstance(c, m.Atom):
-            return (c.predicate.lower(), tuple(_term(a, s) for a in c.args)) in state
+            args = tuple(_term(a, s) for a in c.args)
+            if self.oracle is not None and c.predicate.lower() in self.domain.attachments:
+                return bool(self.oracle(self.step, m.Atom(c.predicate, args)))
+            return (c.predicate.lower(), args) in state
         if isinstance(c, m.Equal):
             return _term(c.left, s) == _term(c.right, s)
         if isinstance(c, m.Not):
@@ -194,9 +205,11 @@ def _mentions_total_cost(expr) -> bool:
     return False
 
 
-def validate(domain: m.Domain, problem: m.Problem, plan: Plan) -> ValidationResult:
-    """Apply `plan` to the problem's initial state and check the goal; the first fault is reported."""
+def validate(domain: m.Domain, problem: m.Problem, plan: Plan, *, oracle=None) -> ValidationResult:
+    """Apply `plan` to the problem's initial state and check the goal; the first fault is reported.
+    `oracle(step, atom)`: the truth of attached predicates (see the module docstring)."""
     world = _World(domain, problem)
+    world.oracle = oracle
     actions = {a.name.lower(): a for a in domain.actions}
     has_costs = any(a.costs for a in domain.actions) or (
         problem.metric is not None and _mentions_total_cost(problem.metric.expression)
@@ -219,6 +232,7 @@ def validate(domain: m.Domain, problem: m.Problem, plan: Plan) -> ValidationResu
         )
 
     for index, (name, args) in enumerate(plan, 1):
+        world.step = index
         step_text = f"({' '.join((name, *args))})"
         action = actions.get(name.lower())
         if action is None:
@@ -277,6 +291,7 @@ def validate(domain: m.Domain, problem: m.Problem, plan: Plan) -> ValidationResu
 
     steps = len(plan)
     cost = cost_so_far(steps)
+    world.step = steps + 1
     if not world.holds(problem.goal, {}, state):
         why = "goal not reached: " + world.why_false(problem.goal, {}, state)
         return ValidationResult(False, cost, steps, why, None, atoms())

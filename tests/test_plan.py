@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 from pathlib import Path
 
 import pytest
@@ -97,6 +99,14 @@ def test_cli_plan_formats_are_byte_stable(files):
         first = runner.invoke(main, ["plan", d, p, "--format", fmt])
         second = runner.invoke(main, ["plan", d, p, "--format", fmt])
         assert first.exit_code == 0, first.output
+        if fmt == "json":  # byte-stable but for the times it reports
+            one, two = json.loads(first.stdout), json.loads(second.stdout)
+            assert set(one["stats"]["times"]) == {"parse", "geometry", "search"}
+            assert all(isinstance(v, float) and v >= 0 for v in one["stats"]["times"].values())
+            assert one["stats"]["expansions"] == one["search"]["expanded"] > 0
+            del one["stats"]["times"], two["stats"]["times"]
+            assert one == two
+            continue
         assert first.stdout == second.stdout
     plan_text = runner.invoke(main, ["plan", d, p, "--format", "plan"]).stdout
     assert plan_text.splitlines()[-1] == "; cost = 6 (unit cost)"

@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import affpddl
+
 from affpddl.bt.btcpp import executable_xml
 from affpddl.bt.xml import nodes_model, to_xml
 from affpddl.cli import main
@@ -39,19 +41,37 @@ PLANNED = {
 
 
 @functools.lru_cache(maxsize=None)
+def emitted(name: str) -> affpddl.Plan:
+    """The scenario planned through the API, as `affpddl plan` plans it."""
+    return affpddl.plan(affpddl.load(DOMAIN, ROOT / "problems" / f"{name}.pddl"))
+
+
 def planned(name: str):
-    problem = ROOT / "problems" / f"{name}.pddl"
-    task = load(DOMAIN, problem)
-    backend = backend_for(task.domain, task.problem, DOMAIN, problem, False)
-    result = Expander(task.domain, task.problem, backend).solve()
-    return task, backend.builtin, result
+    """(the task, the geometric backend, the planner's own result) of the scenario."""
+    plan = emitted(name)
+    return plan.task, plan.backend.builtin, plan.result
+
+
+_NUMBER = re.compile(r"-?\d+\.\d+(?:e-?\d+)?|-?\d+e-?\d+")
+
+
+def rounded(xml: str) -> str:
+    """The XML with every number in a numeric port (a pose, a list of poses) rounded to 1 mm / 0.001: the
+    golden files hold the tree and its port layout exactly, the numbers to what another CPU reproduces
+    (the numbers themselves are checked against the geometry to 1e-9 in tests/test_contract.py)."""
+    def fix(match: re.Match) -> str:
+        value = match.group(1)
+        if ";" not in value:
+            return match.group(0)
+        text = _NUMBER.sub(lambda n: f"{float(n.group(0)):.3f}".replace("-0.000", "0.000"), value)
+        return f'="{text}"'
+
+    return re.sub(r'="([^"]*)"', fix, xml)
 
 
 @pytest.mark.parametrize("name", sorted(PLANNED))
 def test_the_tree_is_the_golden_one(name):
-    _, _, result = planned(name)
-    assert result.found, result.reason
-    assert to_xml(result.tree) == (GOLDEN / f"{name}.xml").read_text()
+    assert rounded(emitted(name).xml()) == (GOLDEN / f"{name}.xml").read_text()
 
 
 @pytest.mark.parametrize("name", sorted(PLANNED))
@@ -142,7 +162,7 @@ def test_push_screwdriver_succeeds_in_simulation(tmp_path):
     assert result.exit_code == 0, result.output
     assert "goal (objectAtPose can beyond): holds" in result.output
     assert "executed: augment, push" in result.output
-    assert tree.read_text() == (GOLDEN / "push-screwdriver.xml").read_text()
+    assert rounded(tree.read_text()) == (GOLDEN / "push-screwdriver.xml").read_text()
     assert gif.stat().st_size > 10_000
 
 

@@ -146,9 +146,15 @@ def render(
     *,
     leaf_attrs: Callable[[str, m.Leaf], Attributes] | None = None,
     with_nodes_model: bool = True,
+    specs=None,
 ) -> str:
     """The XML of `tree`; `leaf_attrs(path, leaf)` gives each custom leaf's
-    attributes (by default `leaf_attributes(leaf)`), paths as in `model.walk`."""
+    attributes (by default `leaf_attributes(leaf)`), paths as in `model.walk`.
+    `specs` (`contract.node_specs(domain)`) gives each port in the
+    TreeNodesModel its type and description, as BT.CPP writes them
+    (`<input_port name="p" type="std::string">description</input_port>`);
+    without it a port has its name only."""
+    ports_of = {spec.id: {p.name: p for p in spec.ports} for spec in specs or ()}
     out = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         _tag("root", [("BTCPP_format", "4"), ("main_tree_to_execute", tree.id)], close=False),
@@ -161,7 +167,13 @@ def render(
         for kind, node_id, ports in nodes_model(tree):
             if ports:
                 out.append("    " + _tag(kind, [("ID", node_id)], close=False))
-                out.extend("      " + _tag("input_port", [("name", p)], close=True) for p in ports)
+                for p in ports:
+                    spec = ports_of.get(node_id, {}).get(p)
+                    if spec is None:
+                        out.append("      " + _tag("input_port", [("name", p)], close=True))
+                    else:
+                        tag = _tag("input_port", [("name", p), ("type", spec.type)], close=False)
+                        out.append(f"      {tag}{_text(spec.description)}</input_port>")
                 out.append(f"    </{kind}>")
             else:
                 out.append("    " + _tag(kind, [("ID", node_id)], close=True))
@@ -170,6 +182,10 @@ def render(
     return "\n".join(out) + "\n"
 
 
-def to_xml(tree: m.Tree) -> str:
-    """The BT.CPP v4 XML of `tree`, with its TreeNodesModel."""
-    return render(tree)
+def _text(value: str) -> str:
+    return value.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def to_xml(tree: m.Tree, specs=None) -> str:
+    """The BT.CPP v4 XML of `tree`, with its TreeNodesModel (typed and described with `specs`)."""
+    return render(tree, specs=specs)

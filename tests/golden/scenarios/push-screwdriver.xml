@@ -3,73 +3,90 @@
   <BehaviorTree ID="MainTree">
     <ReactiveSequence name="Goal">
       <ReactiveFallback>
-        <objectAtPose o="can" p="beyond"/>
+        <objectAtPose o="can" p="beyond" p_pose="1.140;0.000;0.811;0.000;0.000;0.000;1.000"/>
         <ReactiveSequence>
           <Sequence>
             <ReactiveFallback>
               <Sequence name="PostConditionTree">
                 <canReachObj o="can" r="fetch"/>
                 <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="beyond" r="fetch" p_pose="1.140;0.000;0.811;0.000;0.000;0.000;1.000"/>
               </Sequence>
               <ReactiveSequence>
                 <robotHandEmpty r="fetch"/>
                 <canReachObj o="screwdriver" r="fetch"/>
-                <augment r="fetch" t="screwdriver"/>
+                <augment r="fetch" t="screwdriver" frame="world" pre_grasp="0.400;-0.500;0.976;-0.174;0.000;0.000;0.985" grasp="0.400;-0.500;0.876;-0.174;0.000;0.000;0.985" approach="above" tool_in_gripper="0.200;0.000;0.000;0.000;0.174;-0.985;0.000" contact_in_gripper="0.250;0.000;0.000;0.174;0.000;0.000;0.985"/>
               </ReactiveSequence>
             </ReactiveFallback>
             <Fallback>
               <Sequence name="PostConditionTree">
                 <canReachObj o="can" r="fetch"/>
                 <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+                <canReachPose name="canReachPose*2" p="beyond" r="fetch" p_pose="1.140;0.000;0.811;0.000;0.000;0.000;1.000"/>
               </Sequence>
-              <push name="push*3" o="can" p="beyond" r="fetch"/>
+              <push name="push*3" o="can" p="beyond" r="fetch" p_pose="1.140;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.250;0.000;0.000;0.174;0.000;0.000;0.985" engage="0.752;0.000;0.854;-0.174;0.000;0.000;0.985" contact="1.002;0.000;0.854;0.000;0.000;0.000;1.000" stroke="0.752;0.000;0.854;-0.174;0.000;0.000;0.985|0.857;0.000;0.854;-0.174;0.000;0.000;0.985" retreat="0.777;0.000;0.854;-0.174;0.000;0.000;0.985" target="1.140;0.000;0.811;0.000;0.000;0.000;1.000"/>
             </Fallback>
           </Sequence>
           <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
           <isSlidable o="can"/>
-          <straightLineExists o="can" p="beyond"/>
-          <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
-          <push name="push*3" o="can" p="beyond" r="fetch"/>
+          <straightLineExists o="can" p="beyond" p_pose="1.140;0.000;0.811;0.000;0.000;0.000;1.000"/>
+          <canReachPose name="canReachPose*2" p="beyond" r="fetch" p_pose="1.140;0.000;0.811;0.000;0.000;0.000;1.000"/>
+          <push name="push*3" o="can" p="beyond" r="fetch" p_pose="1.140;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.250;0.000;0.000;0.174;0.000;0.000;0.985" engage="0.752;0.000;0.854;-0.174;0.000;0.000;0.985" contact="1.002;0.000;0.854;0.000;0.000;0.000;1.000" stroke="0.752;0.000;0.854;-0.174;0.000;0.000;0.985|0.857;0.000;0.854;-0.174;0.000;0.000;0.985" retreat="0.777;0.000;0.854;-0.174;0.000;0.000;0.985" target="1.140;0.000;0.811;0.000;0.000;0.000;1.000"/>
         </ReactiveSequence>
       </ReactiveFallback>
     </ReactiveSequence>
   </BehaviorTree>
   <TreeNodesModel>
     <Action ID="augment">
-      <input_port name="r"/>
-      <input_port name="t"/>
+      <input_port name="approach" type="std::string">how the hand comes to the grasp: above (down along -z), axial (along the tool's axis) or lateral (from the side)</input_port>
+      <input_port name="contact_in_gripper" type="affpddl::Pose">the tool's contact frame for the action that follows, in gripper_link</input_port>
+      <input_port name="frame" type="std::string">the frame every pose of this leaf is in (`world`: the scene's frame, z up)</input_port>
+      <input_port name="grasp" type="affpddl::Pose">gripper_link when the hand closes on the tool (move there in a straight line from pre_grasp, then close)</input_port>
+      <input_port name="pre_grasp" type="affpddl::Pose">gripper_link at the approach start, 0.10 m before the grasp</input_port>
+      <input_port name="r" type="std::string">?r - robot: an object's name</input_port>
+      <input_port name="t" type="std::string">?t - physobj: an object's name</input_port>
+      <input_port name="tool_in_gripper" type="affpddl::Pose">the tool's frame in gripper_link once held</input_port>
     </Action>
     <Action ID="push">
-      <input_port name="o"/>
-      <input_port name="p"/>
-      <input_port name="r"/>
+      <input_port name="contact" type="affpddl::Pose">the contact frame at the engage pose, in `frame`: the contact point and, along x, the direction of the stroke</input_port>
+      <input_port name="contact_in_gripper" type="affpddl::Pose">the held tool's (or the fingertips') contact frame in gripper_link; x: the direction the contact pushes</input_port>
+      <input_port name="engage" type="affpddl::Pose">gripper_link at the engage pose: the contact 0.015 m off the body, on the side the motion comes from</input_port>
+      <input_port name="frame" type="std::string">the frame every pose of this leaf is in (`world`: the scene's frame, z up)</input_port>
+      <input_port name="o" type="std::string">?o - physobj: an object's name</input_port>
+      <input_port name="p" type="std::string">?p - pose: an object's name</input_port>
+      <input_port name="p_pose" type="affpddl::Pose">the pose p names, in `world`: a region's centre or a pose the planner sampled</input_port>
+      <input_port name="r" type="std::string">?r - robot: an object's name</input_port>
+      <input_port name="retreat" type="affpddl::Pose">gripper_link after the stroke, backed off the body by 0.08 m</input_port>
+      <input_port name="stroke" type="affpddl::PoseList">gripper_link waypoints of the stroke, from the engage pose to its end, in straight lines, in order; it closes the 0.015 m engage gap, so the body ends at the target</input_port>
+      <input_port name="target" type="affpddl::Pose">the pose at which the body must end (its position; orientation as it stands)</input_port>
     </Action>
     <Condition ID="canReachObj">
-      <input_port name="o"/>
-      <input_port name="r"/>
+      <input_port name="o" type="std::string">?o - physobj: an object's name</input_port>
+      <input_port name="r" type="std::string">?r - robot: an object's name</input_port>
     </Condition>
     <Condition ID="canReachPose">
-      <input_port name="p"/>
-      <input_port name="r"/>
+      <input_port name="p" type="std::string">?p - pose: an object's name</input_port>
+      <input_port name="p_pose" type="affpddl::Pose">the pose p names, in `world`: a region's centre or a pose the planner sampled</input_port>
+      <input_port name="r" type="std::string">?r - robot: an object's name</input_port>
     </Condition>
     <Condition ID="hasFlatEnd">
-      <input_port name="r"/>
+      <input_port name="r" type="std::string">?r - robot: an object's name</input_port>
     </Condition>
     <Condition ID="isSlidable">
-      <input_port name="o"/>
+      <input_port name="o" type="std::string">?o - physobj: an object's name</input_port>
     </Condition>
     <Condition ID="objectAtPose">
-      <input_port name="o"/>
-      <input_port name="p"/>
+      <input_port name="o" type="std::string">?o - physobj: an object's name</input_port>
+      <input_port name="p" type="std::string">?p - pose: an object's name</input_port>
+      <input_port name="p_pose" type="affpddl::Pose">the pose p names, in `world`: a region's centre or a pose the planner sampled</input_port>
     </Condition>
     <Condition ID="robotHandEmpty">
-      <input_port name="r"/>
+      <input_port name="r" type="std::string">?r - robot: an object's name</input_port>
     </Condition>
     <Condition ID="straightLineExists">
-      <input_port name="o"/>
-      <input_port name="p"/>
+      <input_port name="o" type="std::string">?o - physobj: an object's name</input_port>
+      <input_port name="p" type="std::string">?p - pose: an object's name</input_port>
+      <input_port name="p_pose" type="affpddl::Pose">the pose p names, in `world`: a region's centre or a pose the planner sampled</input_port>
     </Condition>
   </TreeNodesModel>
 </root>
