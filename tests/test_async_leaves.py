@@ -13,7 +13,6 @@ symbolic test domains of tests/test_expansion.py, and on the regression trees of
 from __future__ import annotations
 
 import random
-from pathlib import Path
 
 import pytest
 
@@ -25,10 +24,7 @@ from affpddl.planner.expansion import Expander
 from affpddl.planner.plan import plan_task
 from affpddl.planner.task import atom_of, is_negative
 from affpddl.planner.tree import build_tree
-from affpddl.semattach.interface import backend_for
 
-ROOT = Path(__file__).resolve().parents[1]
-DOMAIN = ROOT / "domains" / "tooluse.pddl"
 SCENARIOS = ["pick-hammer", "pull-skillet", "pull-then-push", "pull-umbrella", "push-book", "push-screwdriver"]
 ACTION_TICKS = 4
 
@@ -65,14 +61,13 @@ def run_search_tree(expander: Expander, result):
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_scenario_trees_halt_nothing_with_asynchronous_leaves(name):
-    problem = ROOT / "problems" / f"{name}.pddl"
-    task = load(DOMAIN, problem)
-    expander = Expander(task.domain, task.problem, backend_for(task.domain, task.problem, DOMAIN, problem, False))
-    result = expander.solve()
-    assert result.found, result.reason
-    outcome, ticked, executed = run_search_tree(expander, result)
+    from test_scenarios import emitted  # planned once per test process
+
+    plan = emitted(name)
+    expander = Expander(plan.task.domain, plan.task.problem, plan.backend)
+    outcome, ticked, executed = run_search_tree(expander, plan.result)
     check_no_spurious_halts(outcome, ticked)
-    assert executed == result.plan
+    assert executed == plan.result.plan
 
 
 def test_symbolic_trees_halt_nothing_with_asynchronous_leaves(tmp_path):

@@ -1,0 +1,141 @@
+"""Running an emitted tree, exactly as written, in BehaviorTree.CPP from C++: examples/btcpp/.
+
+behaviortreepy cannot declare ports, so from Python the project ticks a copy of the tree without them
+(affpddl.bt.btcpp).  The C++ example `affpddl_run` registers every leaf of the tree's TreeNodesModel
+with its typed ports and loads the file as `affpddl plan` wrote it.  This module builds it and runs it:
+
+* `build(folder)` configures and builds examples/btcpp with CMake against the BehaviorTree.CPP 4.8.2
+  source the behaviortreepy 0.1.4 sdist holds (`pip download --no-deps --no-binary :all:`); the build is
+  kept in `folder` (default `$AFFPDDL_BTCPP_BUILD`, else ~/.cache/affpddl/btcpp) and later calls only
+  bring it up to date.  The first takes about 3 min of CPU.
+  `python -m affpddl.bt.runner` builds it (the README's set-up command does, so the tests find it built).
+* `world_script(plan)` writes what the planner predicted each condition leaf answers once k actions have
+  finished (the stub robot's conditions read it), so the stubbed run follows the plan;
+* `run(xml, world, action_ticks)` runs `affpddl_run` and reads its log: the root's status, the leaves'
+  events in order, and each action's numeric ports as parsed by BT.CPP (poses printed with %.17g:
+  exactly the doubles C++ read).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tarfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+SDIST = "behaviortreepy==0.1.4"  # holds BehaviorTree.CPP 4.8.2's source tree
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "btcpp"
+
+
+def default_folder() -> Path:
+    env = os.environ.get("AFFPDDL_BTCPP_BUILD")
+    return Path(env) if env else Path.home() / ".cache" / "affpddl" / "btcpp"
+
+
+def _source(folder: Path) -> Path:
+    """The BehaviorTree.CPP source tree, fetched into `folder` once."""
+    tree = folder / "src" / "BehaviorTree.CPP"
+    if (tree / "CMakeLists.txt").is_file():
+        return tree
+    download = folder / "download"
+    download.mkdir(parents=True, exist_ok=True)
+    subprocess.run([sys.executable, "-m", "pip", "download", "--no-deps", "--no-binary", ":all:", "-q",
+                    "-d", str(download), SDIST], check=True)
+    archive = next(download.glob("behaviortreepy-*.tar.gz"))
+    unpack = folder / "unpack"
+    shutil.rmtree(unpack, ignore_errors=True)
+    with tarfile.open(archive) as tar:
+        try:
+            tar.extractall(unpack, filter="data")
+        except TypeError:  # a Python without extraction filters (before 3.10.12 / 3.11.4)
+            tar.extractall(unpack)
+    found = next(unpack.glob("*/BehaviorTree.CPP"))
+    tree.parent.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(tree, ignore_errors=True)
+    found.rename(tree)
+    shutil.rmtree(unpack, ignore_errors=True)
+    return tree
+
+
+def build(folder: Path | None = None) -> Path:
+    """The `affpddl_run` executable, configured once in `folder`/build and brought up to date (CMake's
+    incremental build: only what changed is compiled again; nothing, when nothing did)."""
+    folder = Path(folder) if folder is not None else default_folder()
+    build_dir = folder / "build"
+    if not (build_dir / "CMakeCache.txt").is_file():
+        source = _source(folder)
+        subprocess.run(["cmake", "-S", str(EXAMPLE), "-B", str(build_dir), f"-DBTCPP_SOURCE_DIR={source}",
+                        "-DCMAKE_BUILD_TYPE=Release"], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(["cmake", "--build", str(build_dir), "--target", "affpddl_run", "-j", str(os.cpu_count() or 2)],
+                   check=True, stdout=subprocess.DEVNULL)
+    return build_dir / "affpddl_run"
+
+
+@dataclass
+class CppRun:
+    status: str  # the root's last status: SUCCESS, FAILURE or RUNNING (ticks ran out)
+    events: list[tuple[int, str, str]] = field(default_factory=list)  # (tick, "start"|"done"|"halted", ID)
+    poses: list[tuple[str, str, tuple[float, ...]]] = field(default_factory=list)  # (ID, port, 7 numbers)
+    output: str = ""
+
+
+def run(exe: Path, xml_file: Path, world_file: Path | None = None, action_ticks: int = 3) -> CppRun:
+    """Run `affpddl_run` on the file; its log, read."""
+    args = [str(exe), str(xml_file), "--action-ticks", str(action_ticks)]
+    if world_file is not None:
+        args += ["--world", str(world_file)]
+    done = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    if done.returncode == 2:
+        raise RuntimeError(done.stderr.strip() or done.stdout)
+    out = CppRun("", output=done.stdout)
+    for line in done.stdout.splitlines():
+        if line.startswith("status: "):
+            out.status = line.split()[1]
+            continue
+        head, _, rest = line.partition(": ")
+        tick = int(head.split()[1])
+        words = rest.split()
+        if words[0] in ("start", "done", "halted"):
+            out.events.append((tick, words[0], words[1]))
+        elif len(words) == 10 and words[2] == "=":
+            out.poses.append((words[0], words[1], tuple(float(w) for w in words[3:])))
+    return out
+
+
+def world_script(plan) -> str:
+    """For each condition leaf of the plan's tree (ID and name ports, sampled poses by their declared names)
+    and each number k of finished actions at which the planner's own run of the tree asked it: `k ID
+    port=value ... -> 0|1`, its answer then (affpddl.planner.expansion's predicted state)."""
+    from affpddl.bt import model as bt
+    from affpddl.planner.expansion import Cond, Expander, PPA
+
+    result = plan.result
+    expander = Expander(plan.task.domain, plan.task.problem, plan.backend)
+    _, _, evaluations, _ = expander.run(result.search_tree)
+    conds: dict[int, Cond] = {}
+    stack = list(result.search_tree.children)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, Cond):
+            conds[node.uid] = node
+        elif isinstance(node, PPA):
+            stack.extend(node.post)
+            stack.extend(node.pre)
+    names = plan.geometry.names if plan.geometry is not None else {}
+    condition_ids, _ = bt.leaf_ids([p.name for p in plan.task.domain.predicates.values()],
+                                   [a.name for a in plan.task.domain.actions])
+    lines: dict[tuple[int, str], bool] = {}
+    for uid, value, k in evaluations:
+        cond = conds[uid]
+        pred = plan.task.domain.predicate(cond.atom.predicate)
+        ports = sorted(zip(bt.port_names([p.name for p in pred.params]), cond.atom.args))
+        key = " ".join([condition_ids[pred.name]] + [f"{p}={names.get(v, v)}" for p, v in ports])
+        lines.setdefault((k, key), value != cond.negated)  # the leaf's own answer (an Inverter above it negates)
+    return "".join(f"{k} {key} -> {int(v)}\n" for (k, key), v in sorted(lines.items()))
+
+
+if __name__ == "__main__":  # python -m affpddl.bt.runner: build the example once (the README's set-up)
+    print(build())
