@@ -286,25 +286,77 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
       affpddl plan domain.pddl problem.pddl -o tree.xml
       affpddl plan domain.pddl problem.pddl --format plan --timeout 30
     """
+    import json
+    import time
+
     from affpddl.planner.output import render_plan
     from affpddl.planner.plan import plan_task
 
+    start = time.perf_counter()
     task = _load(domain, problem)
+    parse_seconds = time.perf_counter() - start
     if task.domain.attachments:
-        result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
-        _write(_render_semantic(task, result, fmt), output)
+        plan = _planned(task, domain, problem, parse_seconds, allow_code, timeout, max_expansions)
+        _write(_render_api(plan, fmt), output)
+        if fmt == "plan" and plan.objects() and output not in (None, "-"):
+            companion = str(Path(output).with_suffix(".objects.pddl"))
+            _write(plan.objects(), companion)
+            click.echo(f"wrote {companion}", err=True)
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
         return
     from affpddl.planner.limits import Deadline
 
     _stage("planning")
+    start = time.perf_counter()
     result = _search(lambda: plan_task(task.domain, task.problem, max_expansions=max_expansions,
                                        deadline=Deadline(timeout, start=started())), problem)
+    search_seconds = time.perf_counter() - start
     _progress[0].done()
-    _write(render_plan(task.domain, task.problem, result, fmt), output)
+    text = render_plan(task.domain, task.problem, result, fmt)
+    if fmt == "json":  # the one part of any format that is not byte-stable: the times
+        data = json.loads(text)
+        data["stats"] = {"times": {"parse": parse_seconds, "geometry": 0.0, "search": search_seconds},
+                         "expansions": result.stats.expanded}
+        text = json.dumps(data, indent=2) + "\n"
+    _write(text, output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
+
+
+def _planned(task: Task, domain: str, problem: str, parse_seconds: float, allow_code: bool, timeout,
+             max_expansions, ignore_collisions: bool = False):
+    """The plan of a domain with attachments as affpddl.api gives it (`api.finish`: the tree with its ports, the
+    steps, the geometry's numbers, the times), searched as `_semantic` does (the command line's deadline,
+    progress and endings: no plan exit 1, a limit exit 3)."""
+    from affpddl import api
+
+    result, backend, expander, stats = _semantic(task, domain, problem, allow_code, timeout, max_expansions,
+                                                 ignore_collisions=ignore_collisions)
+    loaded = api.Task(task.domain, task.problem, task.diagnostics, Path(domain), Path(problem), parse_seconds)
+    return api.finish(loaded, result, expander, backend, dict(stats, parse_seconds=parse_seconds))
+
+
+def _render_api(plan, fmt: str) -> str:
+    """What `plan` writes for a domain with attachments: the tree with its ports, an IPC plan (the sampled poses
+    declared after it as comments), or JSON with the same numbers, the times and the reasoning."""
+    import json
+
+    from affpddl.planner.explain import trace_data
+
+    if fmt == "bt":
+        return plan.xml()
+    if fmt == "plan":
+        objects = plan.objects()
+        return plan.ipc() + "".join(f"; {line}\n" for line in objects.splitlines())
+    times = {"parse": plan.stats["parse_seconds"], "geometry": plan.stats["geometry_seconds"],
+             "search": plan.stats["search_seconds"]}
+    data = {"domain": plan.task.domain.name, "problem": plan.task.problem.name,
+            "plan": [{"action": s.action, "args": list(s.args)} for s in plan.steps], "length": len(plan.steps),
+            "stats": {"times": times, "expansions": plan.stats["expansions"]},
+            "geometry": plan.geometry.as_data() if plan.geometry is not None else None,
+            "trace": trace_data(plan.result.trace)}
+    return json.dumps(data, indent=2) + "\n"
 
 
 def _search(run, file: str, allow_none: bool = False):
@@ -330,18 +382,22 @@ def _search(run, file: str, allow_none: bool = False):
 
 def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool, timeout, max_expansions,
               explain: bool = False, ignore_collisions: bool = False):
-    """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result and the
-    backend that answered its attachments (its notes explain the geometric decisions). With `explain`, a
-    search that finds no plan returns its result (the trace says why) instead of ending the command."""
+    """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result, the backend that
+    answered its attachments (its notes explain the geometric decisions), the expander and the times
+    (geometry_seconds, search_seconds, expansions). With `explain`, a search that finds no plan returns its
+    result (the trace says why) instead of ending the command."""
+    import time
+
     from affpddl.planner.limits import Deadline
 
     # --timeout counts from the process's start (imports and geometry included), as the user's clock does
     deadline = Deadline(timeout, start=started())
-    built, expanders = [], []
+    built, expanders, stats = [], [], {}
 
     def run():
         deadline.check("before the scene's geometry was built")
         _stage("geometry: the scene and the robot")
+        t0 = time.perf_counter()
         from affpddl.planner.expansion import Expander
         from affpddl.semattach.interface import backend_for
 
@@ -357,12 +413,16 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
                             started=started())
         expanders.append(expander)
         _stage("planning", lambda: f"{expander.stats.expanded} expansions")
-        return expander.solve()
+        t1 = time.perf_counter()
+        stats["geometry_seconds"] = t1 - t0
+        found = expander.solve()
+        stats["search_seconds"] = time.perf_counter() - t1
+        stats["expansions"] = found.stats.expanded
+        return found
 
     result = _search(lambda: _within(deadline, run, lambda: expanders[0].stats if expanders else None),
                      domain_file, allow_none=explain)
-    backend = built[0]
-    return result, backend
+    return result, built[0], expanders[0], stats
 
 
 class _Overrun(BaseException):
@@ -413,23 +473,6 @@ def _within(deadline, run, stats):
         raise SearchLimit(f"the time limit ({deadline.seconds:g} s) was reached", stats() or SearchStats()) from None
 
 
-def _render_semantic(task: Task, result, fmt: str) -> str:
-    import json
-
-    from affpddl.bt.xml import to_xml
-    from affpddl.planner.explain import trace_data
-
-    if fmt == "bt":
-        return to_xml(result.tree)
-    lines = [f"({' '.join((name, *args))})" for name, args in result.plan]
-    if fmt == "plan":
-        return "\n".join(lines + [f"; cost = {len(lines)} (unit cost)"]) + "\n"
-    data = {"domain": task.domain.name, "problem": task.problem.name,
-            "plan": [{"action": name, "args": list(args)} for name, args in result.plan],
-            "length": len(result.plan), "trace": trace_data(result.trace)}
-    return json.dumps(data, indent=2) + "\n"
-
-
 @main.command()
 @click.argument("domain", type=click.Path(dir_okay=False))
 @click.argument("problem", type=click.Path(dir_okay=False))
@@ -453,7 +496,7 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
     if not task.domain.attachments:
         click.echo(_explain_regression(task, timeout, max_expansions), nl=False)
         return
-    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions, explain=True)
+    result, backend, _, _ = _semantic(task, domain, problem, allow_code, timeout, max_expansions, explain=True)
     if fmt == "json":
         data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace),
                 "geometry": list(getattr(getattr(backend, "builtin", None), "notes", []))}
@@ -488,7 +531,7 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
     if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
         raise DiagnosticError([Diagnostic.at_file(
             domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
-    result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions,
+    result, backend, _, _ = _semantic(task, domain, problem, allow_code, timeout, max_expansions,
                                 ignore_collisions=ignore_collisions)
     return result, backend.builtin
 
@@ -521,20 +564,21 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
     --ignore-collisions is a diagnostic: plan and move as if a held tool had no collision geometry (the arm
     still avoids obstacles), so that physics alone decides whether a tool the planner rejects would pass.
     """
-    from affpddl.bt.xml import to_xml
-    from affpddl.sim.execute import Executor
-    from affpddl.sim.render import GifRecorder
-    from affpddl.sim.world import SimWorld
+    from affpddl import api
 
     _writable(gif_file, (".gif",), "the run", "'--gif'")
     gif_w, gif_h = (int(v) for v in _floats(gif_size, 2, "--gif-size"))
     if gif_w < 16 or gif_h < 16 or gif_w * gif_h > 4_000_000:
         raise click.BadParameter(f"{gif_size!r}: a GIF of 16 x 16 to 4 megapixels", param_hint="'--gif-size'")
     task = _load(domain, problem)
-    result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions,
-                                 ignore_collisions=ignore_collisions)
+    if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
+        raise DiagnosticError([Diagnostic.at_file(
+            domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
+    plan = _planned(task, domain, problem, 0.0, allow_code, timeout, max_expansions,
+                    ignore_collisions=ignore_collisions)
+    backend = plan.backend.builtin
     if tree_file:
-        _write(to_xml(result.tree), tree_file)
+        _write(plan.xml(), tree_file)
         click.echo(f"wrote {tree_file}", err=True)
     with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
         recorder = None
@@ -542,13 +586,13 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
             from affpddl.sim.overlays import task_focus, task_regions
             from affpddl.sim.render import task_camera
 
-            camera = task_camera(sim, task_focus(task.problem, task.domain, result), gif_w, gif_h,
+            camera = task_camera(sim, task_focus(task.problem, task.domain, plan.result), gif_w, gif_h,
                                  regions=task_regions(backend, task.problem))
             recorder = GifRecorder(sim, gif_file, camera=camera, width=gif_w, height=gif_h, robot_alpha=0.5)
         executor = _captioned(Executor, recorder)(task.domain, task.problem, backend, sim, timeout=timeout)
         _stage("simulating", lambda: f"{sim.time:.1f} s simulated")
         try:
-            outcome = executor.execute(replans=replans, first=result)
+            outcome = executor.execute(replans=replans, first=plan.result)
         finally:
             if recorder is not None:
                 _stage("writing the GIF")
@@ -642,7 +686,7 @@ def render(domain, problem, output, tree_file, eye, target, size, timeout, allow
     if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
         raise DiagnosticError([Diagnostic.at_file(
             domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
-    result, backend = _semantic(task, domain, problem, allow_code, timeout, None, explain=True)
+    result, backend, _, _ = _semantic(task, domain, problem, allow_code, timeout, None, explain=True)
     backend = backend.builtin
     focus, regions = task_focus(task.problem, task.domain, result), task_regions(backend, task.problem)
     with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
