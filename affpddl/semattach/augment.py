@@ -1301,13 +1301,48 @@ def _side_uses(geo: "_Geometry | None", descriptor: ToolDescriptor, sign: int, r
     return uses, blockers
 
 
+def _more_flat_ends(descriptor: ToolDescriptor, d: np.ndarray, geo: "_Geometry | None", cands: list,
+                    needs_of: dict, need: float, need_side: float, max_tilt: float) -> None:
+    """Add to `cands` the descriptor's flat faces (ToolDescriptor.flats) that are not its axis ends' flat faces
+    already there: a blade's edge, the back of a bent arm. A face whose normal n is tilted from the use axis
+    ax = sign·d is held with the tool tilted so that n meets the object square-on; its reach along the push
+    from a grasp point g on the axis is (p - g)·n = (p - f)·n + t·(ax·n), t the axial lever, f the axis point
+    at p's axial coordinate: the axial lever that gives a reach of `need` is (need - (p - f)·n) / (ax·n), kept
+    in `needs_of` (end-on, side). Faces tilted more than `max_tilt` degrees are left out (held by the handle the
+    tool would push across its own axis)."""
+    line = geo.axis_point() if geo is not None else None
+    for f in descriptor.flats:
+        if f.tilt > max_tilt + 1e-9:
+            continue
+        n, p = np.asarray(f.normal, float), np.asarray(f.centre, float)
+        if any(c[0] == f.sign and float(np.asarray(c[3]) @ n) > math.cos(math.radians(10.0))
+               and np.linalg.norm(np.asarray(c[2]) - p) < 0.01 for c in cands):
+            continue  # the axis end's flat face, found by the thesis's predicate
+        ax = f.sign * d
+        if line is None:
+            lat_n = 0.0
+        else:
+            foot = line + (float(p @ ax) - float(line @ ax)) * ax
+            lat_n = float((p - foot) @ n)
+        cos = float(ax @ n)
+        region = Region(f.centre, f.normal, f.extents[0], -1)
+        name = "+" if f.sign > 0 else "-"
+        label = (f"flat face at {name}axis ({f.extents[0] * 1000:.0f} × {f.extents[1] * 1000:.0f} mm"
+                 + (f", {f.tilt:.0f}° from the axis)" if f.tilt > 0.5 else ")"))
+        needs_of[id(region)] = ((need - lat_n) / cos, (need_side - lat_n) / cos)
+        cands.append((f.sign, region, p, n, label))
+
+
 def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, mesh=None,
           gripper: GripperSpec | None = None, holds: Sequence[str] = ("end-on", "side"),
-          lever_margin: float = 0.02) -> Verdict:
+          lever_margin: float = 0.02, max_tilt: float = 60.0) -> Verdict:
     """Boolean checks of a tool against the prototype (§5.1.2), from geometry and the given `rigid` only.
 
     For every region of the prototype's contact kind (flat ends for "flat-end", sharp ends for "sharp-end",
-    hooks for "hook"), with that region forward, two holds are checked (`holds`):
+    hooks for "hook"), with that region forward, two holds are checked (`holds`). The flat ends are the axis
+    ends the thesis's predicate finds flat, then every other flat face of the descriptor (`flats`) tilted at
+    most `max_tilt` from the axis; for a tilted face the levers below are axial, and the need is the axial
+    lever that gives the prototype's reach along the face's normal (`_more_flat_ends`):
 
     * **end-on** (axis along the gripper's +x): the grasp point lies on the axis within `behind_max` (0.025 m) of
       the rear end (the palm); the lever, grasp -> contact along the axis, must be at least ``proto.lever`` (tip
@@ -1357,6 +1392,7 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
 
     cands = []  # (sign, region, contact point, push direction, kind-specific note)
     depth_of: dict[int, float] = {}  # a hook region (by id) -> how far it reaches beyond the shaft
+    needs_of: dict[int, tuple[float, float]] = {}  # a tilted flat face's region (by id) -> (end-on, side) need
     kind = proto.contact
     if kind in ("flat-end", "sharp-end"):
         attr = "flat" if kind == "flat-end" else "sharp"
@@ -1364,6 +1400,8 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
             if getattr(e, attr):
                 cands.append((e.sign, e.region, np.asarray(e.region.centre, float),
                               np.asarray(e.region.direction, float), f"{attr} end at {'+' if e.sign > 0 else '-'}axis"))
+        if attr == "flat":
+            _more_flat_ends(descriptor, d, geo, cands, needs_of, proto.lever, proto.side_need, max_tilt)
         if not cands:
             blockers.append(f"no {attr} end: " + "; ".join(e.reason for e in descriptor.ends))
     elif kind == "hook":
@@ -1405,9 +1443,12 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
 
     uses: list[Use] = []
     need_s = proto.side_need
+    need_all = need
     for sign, region, pt, push, label in cands:
+        need, need_side = needs_of.get(id(region), (need_all, need_s))
         if "side" in holds:
-            su, sb = _side_uses(geo, descriptor, sign, region, pt, push, label, kind, need_s, proto, gs, check_w)
+            su, sb = _side_uses(geo, descriptor, sign, region, pt, push, label, kind, need_side, proto, gs,
+                                check_w)
         else:
             su, sb = [], []
         if "end-on" not in holds:

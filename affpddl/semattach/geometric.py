@@ -451,10 +451,20 @@ class GeometricBackend:
     def _roll_sets(self, mode: str, state: State) -> list[tuple[float, ...]]:
         """The rotations about a stroke's axis to try, in turn: a pull all of ROLLS; a push half of them (the
         gripper is symmetric under a half turn about its push axis: the wrist's roll joint turns it), then,
-        for a tool held across the gripper, which is not (the wrist stands on one side of it), the others."""
+        for a tool held across the gripper, which is not (the wrist stands on one side of it), or pushing with
+        a face tilted from the gripper's axis, the others."""
         if mode != PUSH:
             return [ROLLS]
-        return [ROLLS[:2], ROLLS[2:]] if self._held_across(state) else [ROLLS[:2]]
+        return [ROLLS[:2], ROLLS[2:]] if self._held_across(state) or self._held_tilted(state) else [ROLLS[:2]]
+
+    def _held_tilted(self, state: State) -> bool:
+        """The held tool pushes with a face whose normal is not along the gripper's x (the back of a bent arm):
+        a half turn about the push axis is then no symmetry the wrist's roll gives."""
+        tool = self.held_tool(self.robot_name, state)
+        held = self.tool_in_hand(tool, state) if tool is not None else None
+        grasp = held.grasps.get(PUSH) if held is not None else None
+        tip = getattr(grasp, "tip_in_gripper", None)
+        return tip is not None and abs(float(tip[0, 0])) < math.cos(math.radians(1.0))
 
     def _stroke_frames(self, body: str, state: State, mode: str, T: np.ndarray, heights, rolls,
                        directions) -> list[np.ndarray]:

@@ -5,12 +5,18 @@ Rules (measured in notes/shapes.md on labelled synthetic tools):
 * tool axis: the long axis of the *shaft* — the part with the largest superquadric half-extent; length is the
   mesh's extent along it; width/thickness the shaft's extents across it; `envelope` the whole tool's.
 * hook: a part other than the shaft that lies within 20 % of the length from one end and reaches
-  ≥ 0.03 m beyond the shaft surface (measured along the part's own lateral direction); a stick-like part
-  (long/mid extent ≥ 2) must also point at 90 ± 35° to the shaft.
+  ≥ 0.03 m beyond the shaft surface (measured along the part's own lateral direction), and whose surface
+  there holds an object pulled back: an inner face beyond half that reach whose normal lies within 65° of
+  the pull (ends.inner_face; a bend that only deflects the shaft has none). Any arm angle qualifies, barbed
+  (the arm turned back toward the handle, opening < 90°) or open (> 90°); ``HookDescriptor.inner`` is the
+  exact inner face and ``opening`` its interior angle with the handle.
 * ends: the end part reaches furthest along ±axis (ties within 3 mm: the one best aligned with the axis).
   Cuts are normal to the end part's long axis when that is within 35° of the tool axis, else normal to the
   tool axis, 3 mm and 12 mm behind the tip; the area ratio A(3)/A(12) decides. Flat: ratio ≥ 0.85 and the
   face ≥ 10 mm wide. Sharp: ratio < 0.2 and the end part aligned with the tool axis.
+* flat faces (``ToolDescriptor.flats``, ends.flat_faces): every planar face at an extremity that an object can
+  meet square-on, whatever its direction (a blade's 3 mm edge, the back or the tip of a hook's arm, a hammer's
+  face); the two axis ends above are the thesis's predicates, these are every end a push can be made with.
 """
 
 from __future__ import annotations
@@ -20,16 +26,17 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from .ends import EndThresholds, Face, FlatFace, flat_faces, inner_face, planar_faces
 from .parts import Part, PartAnalysis, analyse_parts, mesh_key
 
-__all__ = ["Region", "EndDescriptor", "HookDescriptor", "ToolDescriptor", "describe_tool", "Thresholds"]
+__all__ = ["Region", "EndDescriptor", "HookDescriptor", "ToolDescriptor", "describe_tool", "Thresholds", "Face",
+           "FlatFace"]
 
 
 @dataclass(frozen=True)
 class Thresholds:
     end_zone: float = 0.20  # fraction of the length from an end where a hook part must lie
     hook_reach: float = 0.03  # m beyond the shaft surface
-    hook_angle_tol: float = 35.0  # degrees around 90
     stick_ratio: float = 2.0  # long / mid extent of a stick-like part
     near_cut: float = 0.003  # m behind the tip
     far_cut: float = 0.012
@@ -38,6 +45,7 @@ class Thresholds:
     sharp_ratio: float = 0.20
     aligned_deg: float = 35.0
     tie: float = 0.003
+    ends: EndThresholds = EndThresholds()  # planar faces, flat faces, a hook's inner face
 
 
 @dataclass(frozen=True)
@@ -70,6 +78,8 @@ class HookDescriptor:
     angle: float | None  # degrees between the part's long axis and the shaft (None: not stick-like)
     region: Region
     reason: str
+    inner: Face | None = None  # the face that holds an object pulled back (exact where it is planar)
+    opening: float | None = None  # the hook's interior angle with the handle (deg): < 90 barbed, > 90 open
 
 
 @dataclass(frozen=True)
@@ -83,6 +93,7 @@ class ToolDescriptor:
     hooks: tuple[HookDescriptor, ...]
     n_parts: int
     reasons: tuple[str, ...] = field(default=())
+    flats: tuple[FlatFace, ...] = field(default=())  # every flat end (ends.flat_faces), +axis end first
 
     @property
     def has_hook(self) -> bool:
@@ -213,6 +224,7 @@ def _describe(mesh: trimesh.Trimesh, an: PartAnalysis, th: Thresholds) -> ToolDe
     c0 = shaft.vertices.mean(axis=0)
     lat_all = _lateral(V, c0, d)
     envelope = float(2 * np.max(np.linalg.norm(lat_all, axis=1)))
+    faces = planar_faces(mesh, th.ends)
     reasons.append(f"{len(parts)} part(s); shaft = part {main}; length {length * 1000:.0f} mm along the shaft axis, "
                    f"width {width * 1000:.0f} mm, thickness {thickness * 1000:.0f} mm, envelope {envelope * 1000:.0f} mm")
 
@@ -239,19 +251,25 @@ def _describe(mesh: trimesh.Trimesh, an: PartAnalysis, th: Thresholds) -> ToolDe
             end_name = "+axis" if sign > 0 else "-axis"
             if beyond < th.hook_reach:
                 continue
-            if stick and angle < 90 - th.hook_angle_tol:
+            inner, opening = inner_face(mesh, sign * d, u, c0, shaft_surface + 0.5 * beyond,
+                                        s_min=float(pp.min()) - 0.002, th=th.ends, faces=faces)
+            if inner is None:
                 reasons.append(f"no hook from part {i} at {end_name}: reaches {beyond * 1000:.0f} mm beyond the "
-                               f"shaft but points {angle:.0f}° from it (needs 90±{th.hook_angle_tol:.0f}°)")
+                               f"shaft but no surface there faces back toward the grasp (within "
+                               f"{th.ends.catch_deg:.0f}° of the pull)")
                 continue
             region = Region(tuple(float(x) for x in p.vertices.mean(axis=0)), tuple(float(x) for x in u),
                             beyond, i)
             how = f", at {angle:.0f}° to the shaft" if angle is not None else " (compact part)"
-            reason = f"hook at {end_name}: part {i} reaches {beyond * 1000:.0f} mm beyond the shaft surface{how}"
-            hooks.append(HookDescriptor(sign, beyond, angle, region, reason))
+            kind = "barbed" if opening < 80 else "open" if opening > 100 else "square"
+            face = "planar" if inner.planar else "curved"
+            reason = (f"hook at {end_name}: part {i} reaches {beyond * 1000:.0f} mm beyond the shaft surface{how}; "
+                      f"{face} inner face at {opening:.0f}° to the handle ({kind})")
+            hooks.append(HookDescriptor(sign, beyond, angle, region, reason, inner, float(opening)))
             reasons.append(reason)
     if not hooks:
         reasons.append(f"no hook: no part near an end reaches {th.hook_reach * 1000:.0f} mm beyond the shaft "
-                       f"at 90±{th.hook_angle_tol:.0f}°")
+                       f"with a surface facing back toward the grasp")
 
     # --- ends
     ends = []
@@ -294,5 +312,7 @@ def _describe(mesh: trimesh.Trimesh, an: PartAnalysis, th: Thresholds) -> ToolDe
         ends.append(EndDescriptor(sign, tuple(float(x) for x in tip), flat, sharp, float(ratio), w3, aligned,
                                   region, reason))
         reasons.append(reason)
+    flats = flat_faces(mesh, d, c0, lo, hi, th.ends, faces=faces)
+    reasons.extend(f.reason for f in flats)
     return ToolDescriptor(tuple(float(x) for x in d), length, width, thickness, envelope, tuple(ends),
-                          tuple(hooks), len(parts), tuple(reasons))
+                          tuple(hooks), len(parts), tuple(reasons), flats)
