@@ -284,3 +284,14 @@ def test_a_spatula_pushes_the_can_through_the_slot_with_its_blade(tmp_path):
     assert float(m.group(2)) == pytest.approx(L + blade, abs=0.003)
     assert abs(float(m.group(3))) < 0.003 and abs(float(m.group(4))) < 0.003
     assert float(m.group(1)) < L  # held by the handle
+
+
+def test_an_axis_end_the_thesis_predicate_finds_flat_is_not_listed_twice():
+    mesh, _ = placed(l_hook(90), seed=90, shuffle=False)
+    d = describe_tool(mesh)
+    v = judge(d, _push_proto(), rigid=True, mesh=mesh)
+    labels = [u.reasons[0] for u in v.uses]
+    assert any("flat end at" in r for r in labels)
+    tilted = [u for u in v.uses if "flat face at" in u.reasons[0]]
+    classic = [u for u in v.uses if "flat end at" in u.reasons[0]]
+    assert not any(_angle(t.direction, c.direction) < 10 and t.sign == c.sign for t in tilted for c in classic)

@@ -36,7 +36,7 @@ TOOLS = {
     "skillet": [fx.cyl(0.130, (0.305, 0, -0.0225), (0.305, 0, 0.0225), sections=48),
                 fx.box((0.175, 0.030, 0.020), (0.0875, 0, 0.0125))],
 }
-W, H, MARGIN = 360, 220, 14
+W, H, MARGIN = 360, 220, 34
 
 
 def draw(name: str, prims, out: Path) -> None:

@@ -1316,8 +1316,8 @@ def _more_flat_ends(descriptor: ToolDescriptor, d: np.ndarray, geo: "_Geometry |
             continue
         n, p = np.asarray(f.normal, float), np.asarray(f.centre, float)
         if any(c[0] == f.sign and float(np.asarray(c[3]) @ n) > math.cos(math.radians(10.0))
-               and np.linalg.norm(np.asarray(c[2]) - p) < 0.01 for c in cands):
-            continue  # the axis end's flat face, found by the thesis's predicate
+               and abs(float((np.asarray(c[2]) - p) @ n)) < 0.002 for c in cands):
+            continue  # the face of an axis end the thesis's predicate found flat (its contact on this plane)
         ax = f.sign * d
         if line is None:
             lat_n = 0.0

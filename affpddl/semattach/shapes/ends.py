@@ -23,7 +23,8 @@ s = hi along d; the tool's length L = hi - lo):
   extent (a corner standing out at a bend tilts the contact by at most 3°; ``standoff`` says by how much);
   (b) its centre lies within ``end_zone`` (20 %) of the length from an end (``sign``: that end, +1 at hi;
   where both zones hold, the end its normal faces);
-  (c) its longest extent is at least ``flat_width`` (10 mm: a line of contact across the object) and its area
+  (c) its longest extent is at least ``flat_width`` (12 mm: a line of contact across the object; a round end
+  at the thesis predicate's own 10 mm limit, an umbrella's Ø10 mm ferrule, is left to it) and its area
   at least ``flat_area`` (20 mm²): a spatula's blade 3 mm thick qualifies by its 45 mm edge. Whether it is
   *usable* depends on how the tool is held: ``tilt`` is the angle between its normal and the use axis
   sign·d (0: an end face; 30°: the back of an L-hook's arm bent at 60° or 120°; 90°: a face along the side, a
@@ -60,7 +61,7 @@ class EndThresholds:
     support_tol: float = 0.002  # m: how far the tool may stand beyond a flat end's plane ...
     support_deg: float = 3.0  # ... or, over the face's longest extent, at this angle (a bend's corner)
     end_zone: float = 0.20  # fraction of the length from an end
-    flat_width: float = 0.010  # m: the face's longest extent
+    flat_width: float = 0.012  # m: the face's longest extent
     flat_area: float = 2e-5  # m²
     catch_deg: float = 65.0  # a hook's catching surface: its normal within this of the pull
 
