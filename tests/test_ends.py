@@ -221,7 +221,7 @@ def test_the_spatula_is_held_by_its_handle_to_push_with_its_blade():
     assert all(np.linalg.norm(np.subtract(u.grasp_segment[0], _w(T, (0, 0, 0)))) < 0.003 for u in on)
 
 
-@pytest.mark.parametrize("opening", [60, 120])
+@pytest.mark.parametrize("opening", [30, 60, 120, 150])
 def test_a_bent_arm_pushes_with_its_back_held_by_the_handle(opening):
     a = math.radians(180.0 - opening)
     mesh, T = placed(l_hook(opening), seed=opening, shuffle=False)

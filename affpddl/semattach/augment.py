@@ -1312,7 +1312,7 @@ def _more_flat_ends(descriptor: ToolDescriptor, d: np.ndarray, geo: "_Geometry |
     tool would push across its own axis)."""
     line = geo.axis_point() if geo is not None else None
     for f in descriptor.flats:
-        if f.tilt > max_tilt + 1e-9:
+        if f.tilt > max_tilt + 1.0:  # (1°: what a mesh's rounding moves a face tilted exactly max_tilt by)
             continue
         n, p = np.asarray(f.normal, float), np.asarray(f.centre, float)
         if any(c[0] == f.sign and float(np.asarray(c[3]) @ n) > math.cos(math.radians(10.0))
