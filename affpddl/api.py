@@ -5,7 +5,7 @@
     plan = affpddl.plan(task)
     plan.steps          # [Step('augment', ('fetch', 'screwdriver')), Step('push', ('can', 'beyond', 'fetch'))]
     plan.xml()          # the BehaviorTree.CPP v4 XML, ports with the geometry's numbers
-    plan.geometry       # the numbers (affpddl.bt.ports.Geometry): per action its poses, per pose name its pose
+    plan.geometry       # the numbers (affpddl.planner.ports.Geometry): per action its poses, per pose name its pose
     plan.stats          # times (parse, geometry, search: seconds), expansions
 
 A bad input raises `affpddl.diagnostics.DiagnosticError` (its `diagnostics` print as FILE:LINE:COL: error:);
@@ -92,7 +92,7 @@ class Plan:
         empty when the plan names none.  Added to the problem's objects, the plan validates."""
         if self.geometry is None or not self.geometry.names:
             return ""
-        from affpddl.bt.ports import pose_text
+        from affpddl.planner.ports import pose_text
 
         kind = _pose_type(self.task.domain)
         lines = ["(:objects"]
@@ -168,7 +168,7 @@ def finish(task: Task, result, expander, backend, stats: dict) -> Plan:
     builtin = getattr(backend, "builtin", None)
     tree, geometry = result.tree, None
     if builtin is not None:
-        from affpddl.bt import ports
+        from affpddl.planner import ports
 
         start = time.perf_counter()
         geometry = ports.geometry_of(expander, result, builtin)

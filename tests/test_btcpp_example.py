@@ -3,7 +3,7 @@ loaded and ticked by BehaviorTree.CPP 4.8.2 from C++ (examples/btcpp/, built onc
 
 Each leaf is registered from the file's TreeNodesModel with its typed ports; the stub robot logs each
 action's numeric ports as BT.CPP parsed them (%.17g) and finishes the action after three ticks; its
-conditions answer what the planner predicted (`runner.world_script`).  So the run must succeed, start the
+conditions answer what the planner predicted (`affpddl.planner.predicted.world_script`).  So the run must succeed, start the
 plan's actions in the plan's order, each once, halt nothing, and every pose BT.CPP read must be the
 planner's to 1e-9.
 """
@@ -15,7 +15,9 @@ import pytest
 
 from test_scenarios import PLANNED, emitted
 
-from affpddl.bt import ports, runner
+from affpddl.bt import runner
+from affpddl.planner import ports
+from affpddl.planner.predicted import world_script
 from affpddl.bt import model as bt
 
 
@@ -29,7 +31,7 @@ def test_the_emitted_tree_runs_in_cpp_with_its_ports(exe, tmp_path, name):
     plan = emitted(name)
     xml_file, world_file = tmp_path / "tree.xml", tmp_path / "world.txt"
     xml_file.write_text(plan.xml())
-    world_file.write_text(runner.world_script(plan))
+    world_file.write_text(world_script(plan))
     result = runner.run(exe, xml_file, world_file, action_ticks=3)
     assert result.status == "SUCCESS", result.output
     action_ids = bt.leaf_ids([], [a.name for a in plan.task.domain.actions])[1]

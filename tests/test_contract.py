@@ -1,4 +1,4 @@
-"""The node contract (affpddl/bt/contract.py) and the numbers in the ports (affpddl/bt/ports.py).
+"""The node contract (affpddl/bt/contract.py) and the numbers in the ports (affpddl/planner/ports.py).
 
 docs/nodes.md is the contract generated and current; every leaf of every scenario's emitted XML has the
 ports the contract gives its kind, each declared in the TreeNodesModel with its type and description; a
@@ -17,7 +17,8 @@ from click.testing import CliRunner
 
 from test_scenarios import DOMAIN, PLANNED, ROOT, emitted
 
-from affpddl.bt import contract, ports
+from affpddl.bt import contract
+from affpddl.planner import ports
 from affpddl.bt import model as bt
 from affpddl.cli import main
 from affpddl.frontend import load

@@ -28,7 +28,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1] / "affpddl"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("affpddl", "affpddl.exitcodes", "affpddl.diagnostics"),
+    ("affpddl", "affpddl.exitcodes", "affpddl.diagnostics", "affpddl.progress"),
     ("affpddl.grammar",),
     ("affpddl.model",),
     ("affpddl.frontend", "affpddl.export", "affpddl.validate"),

@@ -1,7 +1,7 @@
 """The node contract: every leaf a planned tree may hold, its ports and what a robot's leaf must do.
 
 One source of truth, read by the XML writer (the TreeNodesModel's typed, described ports), by
-`affpddl.bt.ports` (which fills the numeric ports), and by docs/nodes.md (`contract_markdown`, checked
+`affpddl.planner.ports` (which fills the numeric ports), and by docs/nodes.md (`contract_markdown`, checked
 current by tests/test_contract.py).
 
 Which leaves and ports a domain gets is decided from its model, never from names:
@@ -145,7 +145,7 @@ def _evaluators_of(domain: m.Domain, action: m.Action) -> set[str]:
 def region_params(domain: m.Domain, params: tuple[m.Parameter, ...], predicates=None) -> list[int]:
     """The indices of `params` that the built-in evaluators read as a region or pose: a parameter whose type
     is the type of a REGION slot of an attached predicate (pose in the tool-use domain)."""
-    from affpddl.semattach.registry import EVALUATORS, REGION
+    from affpddl.model.registry import EVALUATORS, REGION
 
     region_types: set[str] = set()
     for pred in (predicates if predicates is not None else domain.predicates.values()):
@@ -172,7 +172,7 @@ def _pose_ports(domain: m.Domain, names: list[str], params) -> list[Port]:
 
 def node_specs(domain: m.Domain) -> list[NodeSpec]:
     """Every leaf the domain's trees may hold: its conditions (by ID), then its actions (by ID)."""
-    from affpddl.semattach.registry import EVALUATORS
+    from affpddl.model.registry import EVALUATORS
 
     condition_ids, action_ids = bt.leaf_ids([p.name for p in domain.predicates.values()],
                                             [a.name for a in domain.actions])

@@ -9,7 +9,7 @@ with its typed ports and loads the file as `affpddl plan` wrote it.  This module
   kept in `folder` (default `$AFFPDDL_BTCPP_BUILD`, else ~/.cache/affpddl/btcpp) and later calls only
   bring it up to date.  The first takes about 3 min of CPU.
   `python -m affpddl.bt.runner` builds it (the README's set-up command does, so the tests find it built).
-* `world_script(plan)` writes what the planner predicted each condition leaf answers once k actions have
+* `affpddl.planner.predicted.world_script(plan)` writes what the planner predicted each condition leaf answers once k actions have
   finished (the stub robot's conditions read it), so the stubbed run follows the plan;
 * `run(xml, world, action_ticks)` runs `affpddl_run` and reads its log: the root's status, the leaves'
   events in order, and each action's numeric ports as parsed by BT.CPP (poses printed with %.17g:
@@ -103,39 +103,3 @@ def run(exe: Path, xml_file: Path, world_file: Path | None = None, action_ticks:
         elif len(words) == 10 and words[2] == "=":
             out.poses.append((words[0], words[1], tuple(float(w) for w in words[3:])))
     return out
-
-
-def world_script(plan) -> str:
-    """For each condition leaf of the plan's tree (ID and name ports, sampled poses by their declared names)
-    and each number k of finished actions at which the planner's own run of the tree asked it: `k ID
-    port=value ... -> 0|1`, its answer then (affpddl.planner.expansion's predicted state)."""
-    from affpddl.bt import model as bt
-    from affpddl.planner.expansion import Cond, Expander, PPA
-
-    result = plan.result
-    expander = Expander(plan.task.domain, plan.task.problem, plan.backend)
-    _, _, evaluations, _ = expander.run(result.search_tree)
-    conds: dict[int, Cond] = {}
-    stack = list(result.search_tree.children)
-    while stack:
-        node = stack.pop()
-        if isinstance(node, Cond):
-            conds[node.uid] = node
-        elif isinstance(node, PPA):
-            stack.extend(node.post)
-            stack.extend(node.pre)
-    names = plan.geometry.names if plan.geometry is not None else {}
-    condition_ids, _ = bt.leaf_ids([p.name for p in plan.task.domain.predicates.values()],
-                                   [a.name for a in plan.task.domain.actions])
-    lines: dict[tuple[int, str], bool] = {}
-    for uid, value, k in evaluations:
-        cond = conds[uid]
-        pred = plan.task.domain.predicate(cond.atom.predicate)
-        ports = sorted(zip(bt.port_names([p.name for p in pred.params]), cond.atom.args))
-        key = " ".join([condition_ids[pred.name]] + [f"{p}={names.get(v, v)}" for p, v in ports])
-        lines.setdefault((k, key), value != cond.negated)  # the leaf's own answer (an Inverter above it negates)
-    return "".join(f"{k} {key} -> {int(v)}\n" for (k, key), v in sorted(lines.items()))
-
-
-if __name__ == "__main__":  # python -m affpddl.bt.runner: build the example once (the README's set-up)
-    print(build())

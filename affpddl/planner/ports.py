@@ -137,7 +137,8 @@ def declared_names(plan, sampled: dict, taken) -> dict[str, str]:
 def geometry_of(expander, result, backend) -> Geometry:
     """The numbers of the plan's actions, each in the state predicted before it (the planner's own answers)."""
     from affpddl.planner.expansion import Act
-    from affpddl.semattach.geometric import ENGAGE_GAP, GRASP
+    from affpddl.semattach.contract import GRASP
+    from affpddl.semattach.motions import ENGAGE_GAP
 
     domain = expander.domain
     actions = {a.name: a for a in domain.actions}
