@@ -1,5 +1,5 @@
-"""The Augment operator's geometry (affpddl.semattach: prototype, judge, grasps): Algorithm 1's prototype, judging tools against it,
-end-on and side grasps. The robot is the built-in Fetch with the torso at 0.2 m; the channel scene is
+"""The Augment operator's geometry (affpddl.semattach: prototype, judge, grasps): Algorithm 1's prototype,
+judging tools against it, end-on and side grasps. The robot is the built-in Fetch with the torso at 0.2 m; the channel scene is
 tests/scenes/channel.pddl's table and walls (a 0.10 m gap).
 
 Checks are independent of the code under test where they can be: the geometric minimum of Δl comes from
