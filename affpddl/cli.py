@@ -564,7 +564,9 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
     --ignore-collisions is a diagnostic: plan and move as if a held tool had no collision geometry (the arm
     still avoids obstacles), so that physics alone decides whether a tool the planner rejects would pass.
     """
-    from affpddl import api
+    from affpddl.sim.execute import Executor
+    from affpddl.sim.render import GifRecorder
+    from affpddl.sim.world import SimWorld
 
     _writable(gif_file, (".gif",), "the run", "'--gif'")
     gif_w, gif_h = (int(v) for v in _floats(gif_size, 2, "--gif-size"))

@@ -103,3 +103,7 @@ def run(exe: Path, xml_file: Path, world_file: Path | None = None, action_ticks:
         elif len(words) == 10 and words[2] == "=":
             out.poses.append((words[0], words[1], tuple(float(w) for w in words[3:])))
     return out
+
+
+if __name__ == "__main__":  # python -m affpddl.bt.runner: build the example once (the README's set-up)
+    print(build())

@@ -38,7 +38,3 @@ def world_script(plan) -> str:
         key = " ".join([condition_ids[pred.name]] + [f"{p}={names.get(v, v)}" for p, v in ports])
         lines.setdefault((k, key), value != cond.negated)  # the leaf's own answer (an Inverter above it negates)
     return "".join(f"{k} {key} -> {int(v)}\n" for (k, key), v in sorted(lines.items()))
-
-
-if __name__ == "__main__":  # python -m affpddl.bt.runner: build the example once (the README's set-up)
-    print(build())
