@@ -84,13 +84,8 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 import pinocchio as pin
-from numpy.linalg._umath_linalg import solve1 as _solve  # the kernel of np.linalg.solve (one rhs)
 
-try:  # np.clip's ufunc, without its Python dispatch (the IK loop clips every iteration)
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover - numpy < 2
-    from numpy.core.umath import clip as _clip
-
+from . import kernel
 from .robot import PairScreen, RobotModel, coal
 from .shapes.predicates import Region, ToolDescriptor
 
@@ -285,63 +280,14 @@ class _Solver:
     # -- IK
     def solve(self, goal: pin.SE3, q: np.ndarray, mode: str = "axis", iters: int = 300, tol: float = 1e-4,
               rot_tol: float = 1e-3) -> tuple[np.ndarray, float, float]:
-        """(q, position error, rotation error) of the best configuration reached from q."""
-        m, d, fid = self.m, self.d, self.fid
+        """(q, position error, rotation error) of the best configuration reached from q (kernel.dls: the best
+        iterate; stagnation, < 2 % progress in 10 iterations, ends the run)."""
         st = self.stats
         st.ik_runs += 1
-        p_goal, R_goal = goal.translation, goal.rotation
-        col = 2 if mode == "zaxis" else 0  # the constrained axis of gripper_link
-        perp = 0 if col == 2 else 2
-        g0, g1, g2 = (float(x) for x in R_goal[:, col])
-        axis = mode in ("axis", "zaxis")
-        w, I6, bidx, blo, bhi = self.w_rot, self.I6, self.bidx, self.blo, self.bhi
-        positive = self.damping > 0
-        best_f, best = math.inf, (q, math.inf, math.inf)
-        mark_f, mark_it = math.inf, 0  # the best f 10 iterations ago: < 2 % progress since ends the run
-        e = np.empty(6)
-        getJ, LWA, log3 = pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, pin.log3
-        for it in range(iters):
-            st.iterations += 1
-            pin.computeJointJacobians(m, d, q)
-            M = pin.updateFramePlacement(m, d, fid)
-            R = M.rotation
-            ep = p_goal - M.translation
-            if axis:
-                a0, a1, a2 = R[0, col], R[1, col], R[2, col]
-                c0, c1, c2 = a1 * g2 - a2 * g1, a2 * g0 - a0 * g2, a0 * g1 - a1 * g0  # a x a_goal
-                sn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-                ang = math.atan2(sn, a0 * g0 + a1 * g1 + a2 * g2)
-                if sn > 1e-12:
-                    k_ = ang / sn
-                    e[3], e[4], e[5] = c0 * k_, c1 * k_, c2 * k_
-                else:  # aligned (nothing to do) or opposite (turn about a perpendicular axis)
-                    e[3:] = 0.0 if ang < 1.0 else R[:, perp] * ang
-            else:
-                e[3:] = R @ log3(R.T @ R_goal)
-                ang = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-            e[:3] = ep
-            pe = math.sqrt(ep @ ep)
-            f = pe * pe + (w * ang) ** 2
-            if f < best_f:
-                best_f, best = f, (q, pe, ang)
-            if pe < tol and ang < rot_tol:
-                break
-            if it - mark_it >= 10:
-                if best_f > 0.98 * mark_f:
-                    break
-                mark_f, mark_it = best_f, it
-            J = getJ(m, d, fid, LWA)
-            if axis:  # rotation about the current constrained axis is free: project it out
-                Jr = J[3:]
-                a = R[:, col]
-                Jr -= a[:, None] * (a @ Jr)
-            J[3:] *= w
-            e[3:] *= w
-            A = J @ J.T + I6  # positive definite when damped: np.linalg.solve's kernel, without its checks
-            dv = J.T @ (_solve(A, e, signature="dd->d") if positive else np.linalg.solve(A, e))
-            q = pin.integrate(m, q, dv)
-            q[bidx] = _clip(q[bidx], blo, bhi)
-        return best
+        ans = kernel.dls(self.m, self.d, self.fid, q, goal, kernel.best_options(mode, iters, tol, rot_tol,
+                                                                                self.damping, self.w_rot))
+        st.iterations += ans.iterations
+        return ans.q, ans.error, ans.angle
 
     def best_of(self, goal: pin.SE3, seeds: Sequence[np.ndarray], mode: str = "axis", **kw):
         best = None

@@ -24,9 +24,9 @@ from typing import Iterable, Sequence
 
 import numpy as np
 import pinocchio as pin
-from numpy.linalg._umath_linalg import solve1 as _solve  # np.linalg.solve's kernel for one right-hand side
 
 from affpddl.diagnostics import did_you_mean
+from affpddl.semattach import kernel
 
 try:  # coal ships with the pin wheel
     import coal
@@ -339,51 +339,19 @@ class RobotModel:
             return IKResult(None, math.inf, 0, 0, "out of reach")
         fid = self.ee_frame if frame is None else self.model.getFrameId(frame)
         goal = pin.SE3(target[:3, :3], target[:3, 3])
-        p_goal, R_goal = goal.translation, goal.rotation
         rng = np.random.default_rng(seed)
-        model, data = self.model, self.data
-        bounded, bidx = self._bounded_v, self._bounded_q
-        lo_b, hi_b = self.lower[bounded], self.upper[bounded]
-        D = damping * np.eye(3 if position_only else 6)
-        # the per-iteration calls, bound once (the loop runs thousands of times per plan; every value computed is
-        # the same as with the plain calls: computeFrameJacobian leaves the frame's placement in data.oMf, equal
-        # to forwardKinematics + updateFramePlacement; the norms are sqrt(x.dot(x)), as np.linalg.norm computes
-        # them; _solve is np.linalg.solve's own LAPACK kernel without its Python checks, the damped matrix being
-        # positive definite: damping > 0; undamped, a singular J Jᵀ raises as np.linalg.solve does)
-        frame_jacobian, LWA, log3, integrate, oMf = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED, pin.log3, \
-            pin.integrate, data.oMf
-        sqrt = math.sqrt
+        opts = kernel.reach_options(position_only, tol, rot_tol, max_iter, damping)
         total, best_err, reason = 0, math.inf, "no convergence"
         for start in range(starts):
             q = (self._neutral.copy() if q0 is None else np.asarray(q0, dtype=float)) if start == 0 \
                 else self.random_configuration(rng)
-            for it in range(max_iter):
-                total += 1
-                J = frame_jacobian(model, data, q, fid, LWA)
-                cur = oMf[fid]
-                R = cur.rotation
-                # error in the world-aligned frame at the end effector: position, rotation
-                e_pos = p_goal - cur.translation
-                e_rot = R @ log3(R.T @ R_goal)
-                pe, re = sqrt(e_pos.dot(e_pos)), sqrt(e_rot.dot(e_rot))
-                if pe < tol and (position_only or re < rot_tol):
-                    if collision_free and self.in_collision(q):
-                        reason = "in collision"
-                        break
-                    return IKResult(q, pe, total, start + 1)
-                if position_only:
-                    J, e = J[:3], e_pos
-                else:
-                    e = np.concatenate([e_pos, e_rot])
-                A = J @ J.T + D
-                dv = J.T @ (_solve(A, e, signature="dd->d") if damping > 0 else np.linalg.solve(A, e))
-                q = integrate(model, q, dv)
-                qb = q[bidx]  # the bounded joints' values are their angles (to_angles is q - 0 for them)
-                if (qb < lo_b).any() or (qb > hi_b).any():
-                    a = self.to_angles(q)
-                    a[bounded] = np.clip(a[bounded], lo_b, hi_b)
-                    q = self.from_angles(a)
-            best_err = min(best_err, pe)
+            ans = kernel.dls(self.model, self.data, fid, q, goal, opts)
+            total += ans.iterations
+            if ans.converged:
+                if not (collision_free and self.in_collision(ans.q)):
+                    return IKResult(ans.q, ans.error, total, start + 1)
+                reason = "in collision"
+            best_err = min(best_err, ans.error)
         return IKResult(None, best_err, total, starts, reason)
 
     # collisions ------------------------------------------------------------------------------------------------

@@ -1,0 +1,203 @@
+"""The compiled kinematics (affpddl/semattach/_ik.c through kernel.py) against Pinocchio and the Python path.
+
+FK and Jacobian of the packed chain equal Pinocchio's on random configurations; the IK answers of both paths,
+through the code's own entry points (RobotModel.ik, augment's solver), agree on many random targets, reachable
+and not: the same verdict, the same iterations, the joints to 1e-9.  The compiled path must be built (`pip install
+-e .`, or `python setup.py build_ext --inplace` in a checkout): without it these tests fail rather than skip.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from affpddl.semattach import augment, kernel
+from affpddl.semattach.robot import RobotModel
+
+TORSO = 0.2
+
+
+def _built() -> None:
+    assert kernel._ik is not None, ("the compiled kinematics (affpddl.semattach._ik) are not built: "
+                                    "`pip install -e .` or `python setup.py build_ext --inplace`")
+
+
+@pytest.fixture(scope="module")
+def fetch():
+    return RobotModel.fetch(torso=TORSO)
+
+
+@pytest.fixture
+def python_path(monkeypatch):
+    """A context switch: inside `with python_path():` AFFPDDL_NO_NATIVE=1."""
+    import contextlib
+
+    @contextlib.contextmanager
+    def use():
+        monkeypatch.setenv(kernel.NO_NATIVE_ENV, "1")
+        try:
+            yield
+        finally:
+            monkeypatch.delenv(kernel.NO_NATIVE_ENV)
+    return use
+
+
+def _targets(robot: RobotModel, rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    """Half reachable (FK of random configurations), half random poses around the arm (most unreachable)."""
+    out = []
+    for k in range(n):
+        if k % 2 == 0:
+            out.append(robot.fk(robot.random_configuration(rng)))
+        else:
+            T = np.eye(4)
+            T[:3, :3] = pin.exp3(rng.normal(size=3))
+            T[:3, 3] = robot.base[:3, 3] + rng.uniform([-0.2, -1.0, 0.2], [1.3, 1.0, 1.6])
+            out.append(T)
+    return out
+
+
+def test_fk_and_jacobian_equal_pinocchios(fetch):
+    _built()
+    rng = np.random.default_rng(7)
+    data = fetch.model.createData()
+    for frame in (fetch.ee_frame, fetch.model.getFrameId("gripper_tip_link"), fetch.model.getFrameId("wrist_flex_link")):
+        ch = kernel.chain(fetch.model, frame)
+        assert ch.packed is not None
+        for _ in range(300):
+            q = fetch.random_configuration(rng)
+            J = pin.computeFrameJacobian(fetch.model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+            np.testing.assert_allclose(ch.fk(q), data.oMf[frame].homogeneous, atol=1e-9, rtol=0)
+            np.testing.assert_allclose(ch.jacobian(q), J, atol=1e-9, rtol=0)
+
+
+def _chain_model():
+    """A hand-built arm of every joint kind the chain holds: aligned and unaligned revolute joints, an unbounded
+    one, and aligned and unaligned prismatic joints, with a tool frame off the last."""
+    model = pin.Model()
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    joints = [pin.JointModelRZ(), pin.JointModelPX(), pin.JointModelRevoluteUnaligned(*axis),
+              pin.JointModelRUBY(), pin.JointModelPrismaticUnaligned(*axis[::-1]), pin.JointModelRX()]
+    parent = 0
+    rng = np.random.default_rng(3)
+    for k, j in enumerate(joints):
+        M = pin.SE3(pin.exp3(rng.normal(size=3) * 0.5), rng.uniform(-0.3, 0.3, 3))
+        lo, hi = np.full(j.nq, -1.5), np.full(j.nq, 1.5)
+        parent = model.addJoint(parent, j, M, f"j{k}", np.full(j.nv, 10.0), np.full(j.nv, 10.0), lo, hi)
+    model.addFrame(pin.Frame("tool", parent, 0, pin.SE3(pin.exp3(np.array([0.1, 0.2, 0.3])), np.array([0.1, 0, 0.05])),
+                             pin.FrameType.OP_FRAME))
+    return model
+
+
+def test_every_joint_kind_of_a_chain_equals_pinocchio():
+    _built()
+    model = _chain_model()
+    data = model.createData()
+    fid = model.getFrameId("tool")
+    ch = kernel.chain(model, fid)
+    assert ch.packed is not None
+    for _ in range(200):
+        q = pin.randomConfiguration(model, np.full(model.nq, -1.5), np.full(model.nq, 1.5))
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(ch.fk(q), data.oMf[fid].homogeneous, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(ch.jacobian(q), J, atol=1e-9, rtol=0)
+
+
+def test_a_joint_the_chain_cannot_hold_leaves_the_python_path(monkeypatch):
+    model = pin.Model()
+    j = model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    j = model.addJoint(j, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.3])), "elbow")
+    model.addFrame(pin.Frame("tool", j, 0, pin.SE3(np.eye(3), np.array([0.2, 0.0, 0.0])), pin.FrameType.OP_FRAME))
+    fid = model.getFrameId("tool")
+    assert kernel.chain(model, fid).packed is None
+    data = model.createData()
+    goal = pin.SE3(np.eye(3), np.array([0.1, 0.1, 0.3]))
+    ans = kernel.dls(model, data, fid, pin.neutral(model), goal, kernel.reach_options(True, 1e-4, 1e-3, 100, 1e-2))
+    assert ans.converged and ans.error < 1e-4  # answered by the Python path
+
+
+def _same(a, b, what):
+    assert a.success == b.success, what
+    assert a.iterations == b.iterations and a.starts == b.starts, what
+    if a.success:
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9, rtol=0, err_msg=what)
+    else:
+        assert a.reason == b.reason, what
+    assert (math.isinf(a.error) and math.isinf(b.error)) or abs(a.error - b.error) < 1e-9, what
+
+
+def test_reach_ik_answers_equal_the_python_loops(fetch, python_path):
+    _built()
+    rng = np.random.default_rng(11)
+    targets = _targets(fetch, rng, 120)
+    kinds = [dict(), dict(position_only=True), dict(starts=3, seed=5), dict(q0=fetch.neutral(), max_iter=40)]
+    solved = 0
+    for k, T in enumerate(targets):
+        kw = kinds[k % len(kinds)]
+        native = fetch.ik(T, **kw)
+        with python_path():
+            assert not kernel.native()
+            python = fetch.ik(T, **kw)
+        _same(native, python, f"target {k} {kw}")
+        solved += native.success
+    assert 20 <= solved <= 100  # both kinds of answer were compared
+
+
+def test_augment_solver_answers_equal_the_python_loops(fetch, python_path):
+    _built()
+    rng = np.random.default_rng(12)
+    sv = augment._solver(fetch, seed=3)
+    targets = _targets(fetch, rng, 90)
+    starts = [sv.random() for _ in range(len(targets))]
+    reached = 0
+    for k, (T, q0) in enumerate(zip(targets, starts)):
+        mode = ("pose", "axis", "zaxis")[k % 3]
+        goal = pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+        a = sv.solve(goal, q0, mode, iters=300, tol=1e-5, rot_tol=1e-4)
+        with python_path():
+            b = sv.solve(goal, q0, mode, iters=300, tol=1e-5, rot_tol=1e-4)
+        ok = a[1] < 1e-5 and a[2] < 1e-4
+        assert ok == (b[1] < 1e-5 and b[2] < 1e-4), (k, mode)
+        if ok:
+            np.testing.assert_allclose(a[0], b[0], atol=1e-9, rtol=0, err_msg=f"target {k} {mode}")
+        else:  # the closest configuration to a goal far out of reach: a stretched, near-singular arm, on which the
+            # damped steps magnify rounding (measured: up to 4e-6 in a joint after 50 iterations; the error agrees)
+            np.testing.assert_allclose(a[0], b[0], atol=1e-4, rtol=0, err_msg=f"target {k} {mode}")
+            assert abs(a[1] - b[1]) < 1e-6 and abs(a[2] - b[2]) < 1e-4, (k, mode, a[1:], b[1:])
+        reached += ok
+    assert 10 <= reached <= 80
+
+
+def test_free_ik_answers_equal_the_python_loops(fetch, python_path):
+    """augment's collision-free IK (many solves, collision checks, rolls) in the channel scene, both paths."""
+    _built()
+    robot = RobotModel.fetch(torso=TORSO)
+    robot.add_box("table", (1.2, 1.2, 0.75), np.array([[1, 0, 0, 1.0], [0, 1, 0, 0], [0, 0, 1, 0.375], [0, 0, 0, 1.0]]))
+    rng = np.random.default_rng(13)
+    for k, T in enumerate(_targets(robot, rng, 30)):
+        answers = []
+        for python in (False, True):
+            sv = augment._solver(robot, seed=k)
+            if python:
+                with python_path():
+                    answers.append(sv.free_ik(T, sv.seeds(None, 1, 3), (0.0, math.pi / 2), screen=True))
+            else:
+                answers.append(sv.free_ik(T, sv.seeds(None, 1, 3), (0.0, math.pi / 2), screen=True))
+        (qa, ea, pa, ra), (qb, eb, pb, rb) = answers
+        assert (qa is None) == (qb is None) and pa == pb and ra == rb, k
+        assert abs(ea - eb) < 1e-9, k
+        if qa is not None:
+            np.testing.assert_allclose(qa, qb, atol=1e-9, rtol=0)
+
+
+def test_the_options_are_one_definition():
+    """Both loops' rules come from kernel's option factories (one dataclass): the reach loop answers the last
+    iterate and clips angles; augment's answers the best one, clips entries and stops on stagnation."""
+    r = kernel.reach_options(False, 1e-4, 1e-3, 100, 1e-2)
+    b = kernel.best_options("axis", 300, 1e-4, 1e-3, 1e-2, 3.0)
+    assert (r.keep_best, r.clip, r.stall_window) == (False, "angles", kernel.REACH_STALL)
+    assert (b.keep_best, b.clip, b.stall_window, b.stall_ratio) == (True, "entries", 10, 0.98)
+    with pytest.raises(ValueError):
+        kernel.IKOptions(mode="spin")
