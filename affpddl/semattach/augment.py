@@ -227,6 +227,7 @@ class _Solver:
         self.rng = np.random.default_rng(seed)
         self.w_rot, self.damping = w_rot, damping
         self.I6 = damping * np.eye(6)
+        self.memo = kernel.Memo()  # no solve twice (the model and frame are this solver's)
         # rolling the gripper about its x: the last joint, when it is a continuous joint about the ee's x
         self.roll_v, self.roll_sign = None, 1.0
         last = joints[-1]
@@ -284,8 +285,8 @@ class _Solver:
         iterate; stagnation, < 2 % progress in 10 iterations, ends the run)."""
         st = self.stats
         st.ik_runs += 1
-        ans = kernel.dls(self.m, self.d, self.fid, q, goal, kernel.best_options(mode, iters, tol, rot_tol,
-                                                                                self.damping, self.w_rot))
+        ans = self.memo.dls(self.m, self.d, self.fid, q, goal, kernel.best_options(mode, iters, tol, rot_tol,
+                                                                                   self.damping, self.w_rot))
         st.iterations += ans.iterations
         return ans.q, ans.error, ans.angle
 

@@ -51,7 +51,7 @@ try:
 except ImportError:  # not built: the Python path
     _ik = None
 
-__all__ = ["IKOptions", "Answer", "Chain", "chain", "dls", "native", "reach_options", "best_options", "NO_NATIVE_ENV"]
+__all__ = ["IKOptions", "Answer", "Chain", "Memo", "chain", "dls", "native", "reach_options", "best_options", "NO_NATIVE_ENV"]
 
 NO_NATIVE_ENV = "AFFPDDL_NO_NATIVE"
 MODES = {"pose": 0, "position": 1, "axis": 2, "zaxis": 3}
@@ -80,6 +80,10 @@ class IKOptions:
     def __post_init__(self) -> None:
         if self.mode not in MODES or self.clip not in ("angles", "entries"):
             raise ValueError(f"IKOptions: mode {self.mode!r}, clip {self.clip!r}")
+        object.__setattr__(self, "_native_args", (  # _ik.dls's arguments after the goal
+            MODES[self.mode], float(self.w_rot), float(self.damping), float(self.tol), float(self.rot_tol),
+            int(self.max_iter), int(self.stall_window), float(self.stall_ratio), int(self.keep_best),
+            int(self.clip == "angles")))
 
 
 @dataclass(frozen=True)
@@ -166,15 +170,23 @@ class Chain:
         return out.reshape(6, nv)
 
 
-# The stagnation exit of the reach loop (RobotModel.ik): none (0), as before this module; see reach_options.
-REACH_STALL = 0
+# The stagnation exit of the reach loop (RobotModel.ik): every REACH_STALL iterations, stop when the best
+# f = |e_pos|² + |e_rot|² fell by less than 1 - REACH_STALL_RATIO since the last check (0: no exit).
+REACH_STALL = 10
+REACH_STALL_RATIO = 0.98
+
+
+def reach_options(position_only: bool, tol: float, rot_tol: float, max_iter: int, damping: float) -> IKOptions:
+    """RobotModel.ik's loop: the last iterate answered (the converged one), limits by clipped angles, the
+    stagnation exit of REACH_STALL."""
+    return _reach_options(position_only, tol, rot_tol, max_iter, damping, REACH_STALL)
 
 
 @lru_cache(maxsize=256)
-def reach_options(position_only: bool, tol: float, rot_tol: float, max_iter: int, damping: float) -> IKOptions:
-    """RobotModel.ik's loop: the last iterate answered (the converged one), limits by clipped angles."""
+def _reach_options(position_only: bool, tol: float, rot_tol: float, max_iter: int, damping: float,
+                   stall: int) -> IKOptions:
     return IKOptions("position" if position_only else "pose", tol, rot_tol, max_iter, damping,
-                     stall_window=REACH_STALL, keep_best=False, clip="angles")
+                     stall_window=stall, stall_ratio=REACH_STALL_RATIO, keep_best=False, clip="angles")
 
 
 @lru_cache(maxsize=256)
@@ -188,11 +200,17 @@ def best_options(mode: str, max_iter: int, tol: float, rot_tol: float, damping: 
 _CHAINS: "weakref.WeakKeyDictionary[object, dict[int, Chain]]" = weakref.WeakKeyDictionary()
 
 
+_LAST: list = [None, -1, None]  # (model, frame id, Chain) of the last lookup: most calls are for the same arm
+
+
 def chain(model, frame_id: int) -> Chain:
     """The packed chain of a Pinocchio model for a tool frame (computed once per model and frame)."""
+    if _LAST[0] is model and _LAST[1] == frame_id:
+        return _LAST[2]
     per = _CHAINS.setdefault(model, {})
     if frame_id not in per:
         per[frame_id] = Chain(model, frame_id)
+    _LAST[:] = [model, frame_id, per[frame_id]]
     return per[frame_id]
 
 
@@ -214,16 +232,38 @@ _LIMITS: "weakref.WeakKeyDictionary[object, _Limits]" = weakref.WeakKeyDictionar
 def dls(model, data, frame_id: int, q: np.ndarray, goal: pin.SE3, opts: IKOptions) -> Answer:
     """The DLS loop (module docstring) from q to goal for the model's frame `frame_id`; `data` is the Pinocchio data
     the Python path works on (the compiled path leaves it alone).  q is not modified."""
-    if native() and opts.damping > 0:
+    if _ik is not None and opts.damping > 0 and native():
         ch = chain(model, frame_id)
         if ch.packed is not None:
             qn = np.array(q, dtype=float)
-            g = np.concatenate([np.asarray(goal.rotation, dtype=float).ravel(), goal.translation])
-            it, pe, ang, ok = _ik.dls(ch.packed, qn, g, MODES[opts.mode], opts.w_rot, opts.damping, opts.tol,
-                                      opts.rot_tol, opts.max_iter, opts.stall_window, opts.stall_ratio,
-                                      int(opts.keep_best), int(opts.clip == "angles"))
+            g = np.concatenate([goal.rotation.ravel(), goal.translation])
+            it, pe, ang, ok = _ik.dls(ch.packed, qn, g, *opts._native_args)
             return Answer(qn, pe, ang, it, bool(ok))
     return _python_dls(model, data, frame_id, q, goal, opts)
+
+
+class Memo:
+    """The answers of `dls` for one model, data and frame, by goal, start and options: a solve asked again (the
+    Augment prototype asks up to a fifth of its solves twice) is answered from here, with a copy of its q.
+    Holds at most `limit` answers (then starts over)."""
+
+    def __init__(self, limit: int = 20000) -> None:
+        self.limit = limit
+        self.answers: dict = {}
+        self.hits = 0
+
+    def dls(self, model, data, frame_id: int, q: np.ndarray, goal: pin.SE3, opts: IKOptions) -> Answer:
+        key = (goal.homogeneous.tobytes(), np.asarray(q, dtype=float).tobytes(), opts, native())
+        ans = self.answers.get(key)
+        if ans is None:
+            if len(self.answers) >= self.limit:
+                self.answers.clear()
+            ans = dls(model, data, frame_id, q, goal, opts)
+            self.answers[key] = ans = Answer(np.array(ans.q, dtype=float), ans.error, ans.angle, ans.iterations,
+                                             ans.converged)
+        else:
+            self.hits += 1
+        return Answer(ans.q.copy(), ans.error, ans.angle, ans.iterations, ans.converged)
 
 
 def _python_dls(model, data, fid: int, q: np.ndarray, goal: pin.SE3, o: IKOptions) -> Answer:
