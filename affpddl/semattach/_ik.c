@@ -475,9 +475,14 @@ static PyObject *py_dls(PyObject *self, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "dls: mode must be 0..3 and damping > 0");
         return NULL;
     }
-    if (get_doubles(qo, &q, 1, ch.nq, "q") < 0 || get_doubles(go, &g, 0, 12, "goal") < 0) goto fail;
-    const double *gv = (const double *)g.view.buf;
-    dls(&ch, (double *)q.view.buf, gv, gv + 9, &o, &r);
+    if (get_doubles(qo, &q, 1, ch.nq, "q") < 0 || get_doubles(go, &g, 0, 16, "goal") < 0) goto fail;
+    const double *gv = (const double *)g.view.buf; /* a 4x4 pose, row-major */
+    double gR[9], gp[3];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) gR[3 * i + j] = gv[4 * i + j];
+        gp[i] = gv[4 * i + 3];
+    }
+    dls(&ch, (double *)q.view.buf, gR, gp, &o, &r);
     release(&q), release(&g);
     return Py_BuildValue("iddi", r.iterations, r.pe, r.ang, r.converged);
 fail:
@@ -493,7 +498,7 @@ static PyMethodDef methods[] = {
     {"dls", py_dls, METH_VARARGS,
      "dls(chain, q, goal, mode, w_rot, damping, tol, rot_tol, max_iter, stall_window, stall_ratio, keep_best, "
      "clip_angles) -> (iterations, position error, rotation error, converged): damped least squares from q "
-     "(overwritten with the answer) to goal (R row-major, then p: 12 float64)."},
+     "(overwritten with the answer) to goal (a 4x4 pose, row-major float64)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_ik", "Compiled kinematics for affpddl.semattach.kernel.",

@@ -36,6 +36,7 @@ import os
 import weakref
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -86,8 +87,7 @@ class IKOptions:
             int(self.clip == "angles")))
 
 
-@dataclass(frozen=True)
-class Answer:
+class Answer(NamedTuple):
     q: np.ndarray  # the answered iterate
     error: float  # its position error (m)
     angle: float  # its rotation error (rad; for 'axis'/'zaxis' the angle between the axes)
@@ -149,9 +149,7 @@ class Chain:
         data = model.createData()
         rng = np.random.default_rng(0)
         for _ in range(samples):
-            q = pin.randomConfiguration(model, np.maximum(model.lowerPositionLimit, -math.pi),
-                                        np.minimum(model.upperPositionLimit, math.pi))
-            q = pin.integrate(model, q, rng.uniform(-0.1, 0.1, model.nv))
+            q = pin.integrate(model, pin.neutral(model), rng.uniform(-math.pi, math.pi, model.nv))
             J = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
             T = data.oMf[frame_id].homogeneous
             if not (np.allclose(self.fk(q), T, atol=1e-9, rtol=0) and np.allclose(self.jacobian(q), J, atol=1e-9, rtol=0)):
@@ -236,9 +234,8 @@ def dls(model, data, frame_id: int, q: np.ndarray, goal: pin.SE3, opts: IKOption
         ch = chain(model, frame_id)
         if ch.packed is not None:
             qn = np.array(q, dtype=float)
-            g = np.concatenate([goal.rotation.ravel(), goal.translation])
-            it, pe, ang, ok = _ik.dls(ch.packed, qn, g, *opts._native_args)
-            return Answer(qn, pe, ang, it, bool(ok))
+            it, pe, ang, ok = _ik.dls(ch.packed, qn, goal.homogeneous, *opts._native_args)
+            return Answer(qn, pe, ang, it, ok == 1)
     return _python_dls(model, data, frame_id, q, goal, opts)
 
 
