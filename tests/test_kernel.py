@@ -201,3 +201,47 @@ def test_the_options_are_one_definition():
     assert (b.keep_best, b.clip, b.stall_window, b.stall_ratio) == (True, "entries", 10, 0.98)
     with pytest.raises(ValueError):
         kernel.IKOptions(mode="spin")
+
+
+def _cluttered(rng: np.random.Generator) -> RobotModel:
+    robot = RobotModel.fetch(torso=TORSO)
+    with robot.adding():
+        robot.add_box("table", (1.2, 1.2, 0.75), np.array([[1, 0, 0, 1.0], [0, 1, 0, 0], [0, 0, 1, 0.375],
+                                                            [0, 0, 0, 1.0]]))
+        for k in range(12):
+            T = np.eye(4)
+            T[:3, :3] = pin.exp3(rng.normal(size=3))
+            T[:3, 3] = rng.uniform([0.2, -0.8, 0.5], [1.1, 0.8, 1.5])
+            robot.add_box(f"box{k}", tuple(rng.uniform(0.03, 0.25, 3)), T)
+    return robot
+
+
+def test_the_compiled_broadphase_answers_every_collision_query_as_all_pairs_do(python_path):
+    """RobotModel.in_collision and augment's collides/colliding through broadphase.candidates (compiled at any
+    number of pairs) against Pinocchio's check of every pair, and the candidates against PairScreen's."""
+    _built()
+    from affpddl.semattach import broadphase
+
+    rng = np.random.default_rng(21)
+    robot = _cluttered(rng)
+    assert broadphase.available(robot.model, robot.ee_frame)
+    sv = augment._solver(robot, exclude=("box3", "table"), seed=0)
+    collide, n = 0, 300
+    for k in range(n):
+        q = robot.random_configuration(rng)
+        every = bool(pin.computeCollisions(robot.model, robot.data, robot.geom, robot.gdata, q, True))
+        assert robot.in_collision(q) == every, k
+        collide += every
+        near = broadphase.candidates(robot.pair_screen(), robot.model, robot.ee_frame, q, robot.gdata,
+                                     robot.placement_version, robot.data)
+        pin.updateGeometryPlacements(robot.model, robot.data, robot.geom, robot.gdata, q)
+        assert near == robot.pair_screen().candidates(robot.gdata, robot.placement_version, robot.data), k
+        native_hit, native_pairs = sv.collides(q), sv.colliding(q)
+        with python_path():
+            assert sv.collides(q) == native_hit and sv.colliding(q) == native_pairs, k
+        if k == n // 2:  # an obstacle moved: the fixed boxes are recomputed
+            gid = robot.obstacle_ids("box0")[0]
+            T = np.eye(4)
+            T[:3, 3] = (0.5, 0.0, 1.0)
+            robot.set_obstacle_pose(gid, T)
+    assert 0.2 * n < collide < 0.95 * n  # both answers were compared

@@ -490,6 +490,90 @@ fail:
     return NULL;
 }
 
+/* near(chain, q, layout, fixed, npairs) -> the sorted indices of the collision pairs whose boxes come within
+ * `reach` of each other at q: robot.PairScreen.candidates computed here (broadphase.py packs its tables).
+ * layout: nrows, then per row its joint id, its box's centre (3) and half extents (3) in the joint's frame; then
+ *   the table's cells (rows x (fixed geometries + rows)): start, end into `order`; then `order` (pair indices).
+ * fixed: nfixed, reach, then the fixed geometries' world boxes lo (3), hi (3) each, then the pairs of fixed
+ *   geometries only that are near (count, indices). */
+static PyObject *py_near(PyObject *self, PyObject *args) {
+    PyObject *chain, *qo, *lo_, *fo;
+    Py_ssize_t npairs;
+    Chain ch;
+    Buf q = {0}, L = {0}, F = {0};
+    SE3 oMi[MAXJ + 1], oMf;
+    char *mark = NULL;
+    PyObject *out = NULL;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "OOOOn:near", &chain, &qo, &lo_, &fo, &npairs) || load_chain(chain, &ch) < 0)
+        return NULL;
+    if (get_doubles(qo, &q, 0, ch.nq, "q") < 0 || get_doubles(lo_, &L, 0, -1, "layout") < 0 ||
+        get_doubles(fo, &F, 0, -1, "fixed") < 0)
+        goto done;
+    const double *l = (const double *)L.view.buf, *f = (const double *)F.view.buf;
+    Py_ssize_t nl = L.view.len / 8, nf_len = F.view.len / 8;
+    int nrows = nl > 0 ? (int)l[0] : -1, nfix = nf_len > 1 ? (int)f[0] : -1;
+    if (nrows < 0 || nrows > MAXJ || nfix < 0 || npairs < 0) goto bad;
+    Py_ssize_t ncol = nfix + nrows, ncells = nrows * ncol;
+    Py_ssize_t cells_at = 1 + 7 * (Py_ssize_t)nrows, order_at = cells_at + 2 * ncells;
+    if (nl < order_at || nf_len < 2 + 6 * (Py_ssize_t)nfix + 1) goto bad;
+    double reach = f[1];
+    double lo[2 * MAXJ + 1][3], hi[2 * MAXJ + 1][3];
+    forward(&ch, (const double *)q.view.buf, oMi, &oMf);
+    for (int r = 0; r < nrows; r++) { /* the joint's box in the world: centre R c + t, half extents |R| h */
+        const double *row = l + 1 + 7 * r;
+        int j = (int)row[0];
+        if (j < 1 || j > ch.n) goto bad;
+        const double *R = oMi[j].R;
+        for (int i = 0; i < 3; i++) {
+            double c = R[3 * i] * row[1] + R[3 * i + 1] * row[2] + R[3 * i + 2] * row[3] + oMi[j].p[i];
+            double h = fabs(R[3 * i]) * row[4] + fabs(R[3 * i + 1]) * row[5] + fabs(R[3 * i + 2]) * row[6];
+            lo[r][i] = c - h, hi[r][i] = c + h;
+        }
+    }
+    mark = PyMem_Calloc(npairs > 0 ? npairs : 1, 1);
+    if (mark == NULL) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    const double *flo = f + 2, *fhi = f + 2 + 3 * nfix;
+    for (int r = 0; r < nrows; r++)
+        for (Py_ssize_t c = 0; c < ncol; c++) {
+            const double *olo = c < nfix ? flo + 3 * c : lo[c - nfix], *ohi = c < nfix ? fhi + 3 * c : hi[c - nfix];
+            int meet = 1;
+            for (int i = 0; i < 3 && meet; i++) meet = lo[r][i] <= ohi[i] + reach && olo[i] <= hi[r][i] + reach;
+            if (!meet) continue;
+            Py_ssize_t cell = r * ncol + c, a = (Py_ssize_t)l[cells_at + cell], b = (Py_ssize_t)l[cells_at + ncells + cell];
+            if (a < 0 || b > nl - order_at) goto bad;
+            for (Py_ssize_t k = a; k < b; k++) {
+                Py_ssize_t pi = (Py_ssize_t)l[order_at + k];
+                if (pi < 0 || pi >= npairs) goto bad;
+                mark[pi] = 1;
+            }
+        }
+    Py_ssize_t ns_at = 2 + 6 * (Py_ssize_t)nfix, ns = (Py_ssize_t)f[ns_at];
+    if (ns < 0 || nf_len < ns_at + 1 + ns) goto bad;
+    for (Py_ssize_t k = 0; k < ns; k++) {
+        Py_ssize_t pi = (Py_ssize_t)f[ns_at + 1 + k];
+        if (pi < 0 || pi >= npairs) goto bad;
+        mark[pi] = 1;
+    }
+    out = PyList_New(0);
+    for (Py_ssize_t k = 0; out != NULL && k < npairs; k++) {
+        if (!mark[k]) continue;
+        PyObject *v = PyLong_FromSsize_t(k);
+        if (v == NULL || PyList_Append(out, v) < 0) Py_CLEAR(out);
+        Py_XDECREF(v);
+    }
+    goto done;
+bad:
+    PyErr_SetString(PyExc_ValueError, "near: inconsistent screen tables");
+done:
+    PyMem_Free(mark);
+    release(&q), release(&L), release(&F);
+    return out;
+}
+
 static PyMethodDef methods[] = {
     {"fk", py_fk, METH_VARARGS, "fk(chain, q, out): the tool frame's 4x4 world pose at q, into out (16 float64)."},
     {"jacobian", py_jacobian, METH_VARARGS,
@@ -499,6 +583,9 @@ static PyMethodDef methods[] = {
      "dls(chain, q, goal, mode, w_rot, damping, tol, rot_tol, max_iter, stall_window, stall_ratio, keep_best, "
      "clip_angles) -> (iterations, position error, rotation error, converged): damped least squares from q "
      "(overwritten with the answer) to goal (a 4x4 pose, row-major float64)."},
+    {"near", py_near, METH_VARARGS,
+     "near(chain, q, layout, fixed, npairs) -> the sorted indices of the collision pairs whose boxes meet at q "
+     "(robot.PairScreen.candidates; broadphase.py packs the tables)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_ik", "Compiled kinematics for affpddl.semattach.kernel.",

@@ -85,7 +85,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 import pinocchio as pin
 
-from . import kernel
+from . import broadphase, kernel
 from .robot import PairScreen, RobotModel, coal
 from .shapes.predicates import Region, ToolDescriptor
 
@@ -307,9 +307,10 @@ class _Solver:
         return out
 
     # -- collisions of the arm (excluded obstacles left out)
-    def _near(self) -> list[int]:
-        """The pairs of `pairs` that can collide at the placements just computed (robot.PairScreen)."""
-        near = self.shared.screen().candidates(self.gdata, getattr(self.robot, "placement_version", None), self.d)
+    def _near(self, q: np.ndarray) -> list[int]:
+        """The pairs of `pairs` that can collide at q, its placements just computed (robot.PairScreen)."""
+        near = broadphase.candidates(self.shared.screen(), self.m, self.fid, q, self.gdata,
+                                     getattr(self.robot, "placement_version", None), self.d)
         if self.all_pairs:
             return near
         keep = self._keep
@@ -324,9 +325,9 @@ class _Solver:
         in a scene of many obstacles, only over those whose boxes meet (robot.PairScreen), which answers the
         same."""
         self.stats.collisions += 1
-        if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS:
+        if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS or broadphase.available(self.m, self.fid):
             pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
-            for k in self._near():
+            for k in self._near(q):
                 if pin.computeCollision(self.geom, self.gdata, k):
                     return True
             return False
@@ -343,7 +344,8 @@ class _Solver:
         self.stats.full_collisions += 1
         pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
         out = []
-        for k in (self._near() if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS else self.pairs):
+        screened = len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS or broadphase.available(self.m, self.fid)
+        for k in (self._near(q) if screened else self.pairs):
             if pin.computeCollision(self.geom, self.gdata, k):
                 cp = self.geom.collisionPairs[k]
                 out.append(f"{self.names[cp.first]}–{self.names[cp.second]}")

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from affpddl.diagnostics import did_you_mean
-from affpddl.semattach import kernel
+from affpddl.semattach import broadphase, kernel
 
 try:  # coal ships with the pin wheel
     import coal
@@ -483,10 +483,12 @@ class RobotModel:
     def in_collision(self, q: np.ndarray, self_collision: bool = True) -> bool:
         """Whether the robot at q touches an obstacle (or itself)."""
         if self_collision or not self._self_pairs:
-            if len(self.geom.collisionPairs) < PairScreen.MIN_PAIRS:
+            if len(self.geom.collisionPairs) < PairScreen.MIN_PAIRS and not broadphase.available(self.model,
+                                                                                                self.ee_frame):
                 return bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, True))
-            self._update(q)  # many obstacles: only the pairs whose boxes meet are checked (PairScreen)
-            for k in self.pair_screen().candidates(self.gdata, self.placement_version, self.data):
+            self._update(q)  # many obstacles or compiled: only the pairs whose boxes meet are checked (PairScreen)
+            for k in broadphase.candidates(self.pair_screen(), self.model, self.ee_frame, q, self.gdata,
+                                           self.placement_version, self.data):
                 if pin.computeCollision(self.geom, self.gdata, k):
                     return True
             return False
@@ -584,8 +586,9 @@ class PairScreen:
         h = np.einsum("kij,kj->ki", np.abs(R), half)
         return c - h, c + h
 
-    def candidates(self, gdata, fixed_key=None, data=None) -> list[int]:
-        """The indices of the pairs that can be in collision, in order."""
+    def refresh(self, gdata, fixed_key=None) -> bool:
+        """The fixed geometries' boxes and the near static pairs, recomputed (True) unless fixed_key is the last
+        one's (not None)."""
         nf = len(self.fixed)
         if fixed_key is None or fixed_key != self.fixed_key:
             if nf:
@@ -600,6 +603,13 @@ class PairScreen:
                 r = self.reach
                 self.static_near[self.static] = np.all((lo_g[a] <= hi_g[b] + r) & (lo_g[b] <= hi_g[a] + r), axis=1)
             self.fixed_key = fixed_key
+            return True
+        return False
+
+    def candidates(self, gdata, fixed_key=None, data=None) -> list[int]:
+        """The indices of the pairs that can be in collision, in order."""
+        nf = len(self.fixed)
+        self.refresh(gdata, fixed_key)
         if self.joints:
             oMi = data.oMi
             Ms = [oMi[j] for j in self.joints]
