@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import os
 import sys
 import time
 from pathlib import Path
@@ -41,20 +40,8 @@ GOLDEN = ROOT / "tests" / "golden" / "scenarios"
 SCENARIOS = ["push-screwdriver", "push-book", "pull-skillet", "pull-umbrella", "pick-hammer", "pull-then-push"]
 
 
-@contextlib.contextmanager
 def python_path(on: bool = True):
-    old = os.environ.get(kernel.NO_NATIVE_ENV)
-    if on:
-        os.environ[kernel.NO_NATIVE_ENV] = "1"
-    else:
-        os.environ.pop(kernel.NO_NATIVE_ENV, None)
-    try:
-        yield
-    finally:
-        if old is None:
-            os.environ.pop(kernel.NO_NATIVE_ENV, None)
-        else:
-            os.environ[kernel.NO_NATIVE_ENV] = old
+    return kernel.python_path(on)
 
 
 @contextlib.contextmanager

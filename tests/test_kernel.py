@@ -9,6 +9,7 @@ and not: the same verdict, the same iterations, the joints to 1e-9.  The compile
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pinocchio as pin
@@ -31,18 +32,9 @@ def fetch():
 
 
 @pytest.fixture
-def python_path(monkeypatch):
-    """A context switch: inside `with python_path():` AFFPDDL_NO_NATIVE=1."""
-    import contextlib
-
-    @contextlib.contextmanager
-    def use():
-        monkeypatch.setenv(kernel.NO_NATIVE_ENV, "1")
-        try:
-            yield
-        finally:
-            monkeypatch.delenv(kernel.NO_NATIVE_ENV)
-    return use
+def python_path():
+    """A context switch: inside `with python_path():` the Python path (as AFFPDDL_NO_NATIVE=1 makes it)."""
+    return kernel.python_path
 
 
 def _targets(robot: RobotModel, rng: np.random.Generator, n: int) -> list[np.ndarray]:
@@ -105,7 +97,7 @@ def test_every_joint_kind_of_a_chain_equals_pinocchio():
         np.testing.assert_allclose(ch.jacobian(q), J, atol=1e-9, rtol=0)
 
 
-def test_a_joint_the_chain_cannot_hold_leaves_the_python_path(monkeypatch):
+def test_a_joint_the_chain_cannot_hold_leaves_the_python_path():
     model = pin.Model()
     j = model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
     j = model.addJoint(j, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.3])), "elbow")
@@ -245,3 +237,17 @@ def test_the_compiled_broadphase_answers_every_collision_query_as_all_pairs_do(p
             T[:3, 3] = (0.5, 0.0, 1.0)
             robot.set_obstacle_pose(gid, T)
     assert 0.2 * n < collide < 0.95 * n  # both answers were compared
+
+
+def test_the_environment_variable_forces_the_python_path():
+    import subprocess
+    import sys
+
+    code = "from affpddl.semattach import kernel; print(kernel.native())"
+    env = dict(os.environ)
+    out = {}
+    for value in ("1", "0", ""):
+        env[kernel.NO_NATIVE_ENV] = value
+        out[value] = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                    check=True).stdout.strip()
+    assert out == {"1": "False", "0": "True", "": "True"}

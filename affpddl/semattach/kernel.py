@@ -9,7 +9,7 @@ the two paths follow them step for step:
 - the Python path on Pinocchio itself (the reference): used when the extension is not built, when the model has a
   joint the chain cannot hold (anything but revolute, unbounded revolute and prismatic joints of one degree of
   freedom), when `damping` is 0, and everywhere when the environment variable AFFPDDL_NO_NATIVE is set (to 1 or
-  anything but 0 or empty), so that both paths are tested.
+  anything but 0 or empty; read at import) or inside `with python_path():`, so that both paths are tested.
 
 They agree to rounding (~1e-15 an iteration; the answers to 1e-9, the verdicts the same: tests/test_kernel.py).
 Both are bounded by iterations, never by time: an answer does not depend on the machine's speed.
@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 import os
 import weakref
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
@@ -52,15 +53,30 @@ try:
 except ImportError:  # not built: the Python path
     _ik = None
 
-__all__ = ["IKOptions", "Answer", "Chain", "Memo", "chain", "dls", "native", "reach_options", "best_options", "NO_NATIVE_ENV"]
+__all__ = ["IKOptions", "Answer", "Chain", "Memo", "chain", "dls", "native", "reach_options", "best_options", "python_path",
+           "NO_NATIVE_ENV"]
 
 NO_NATIVE_ENV = "AFFPDDL_NO_NATIVE"
 MODES = {"pose": 0, "position": 1, "axis": 2, "zaxis": 3}
 
 
+_use_native = os.environ.get(NO_NATIVE_ENV, "") in ("", "0")  # read once, at import
+
+
 def native() -> bool:
-    """Whether the compiled path is built and not turned off by AFFPDDL_NO_NATIVE."""
-    return _ik is not None and os.environ.get(NO_NATIVE_ENV, "") in ("", "0")
+    """Whether the compiled path is built and not turned off (AFFPDDL_NO_NATIVE at import, or `python_path`)."""
+    return _use_native and _ik is not None
+
+
+@contextmanager
+def python_path(on: bool = True):
+    """Inside the block, the Python path (on) or the compiled one where built (off), whatever the environment."""
+    global _use_native
+    saved, _use_native = _use_native, not on
+    try:
+        yield
+    finally:
+        _use_native = saved
 
 
 @dataclass(frozen=True)
