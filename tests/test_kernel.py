@@ -55,7 +55,8 @@ def test_fk_and_jacobian_equal_pinocchios(fetch):
     _built()
     rng = np.random.default_rng(7)
     data = fetch.model.createData()
-    for frame in (fetch.ee_frame, fetch.model.getFrameId("gripper_tip_link"), fetch.model.getFrameId("wrist_flex_link")):
+    frames = (fetch.ee_frame, fetch.model.getFrameId("gripper_tip_link"), fetch.model.getFrameId("wrist_flex_link"))
+    for frame in frames:
         ch = kernel.chain(fetch.model, frame)
         assert ch.packed is not None
         for _ in range(300):

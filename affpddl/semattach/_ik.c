@@ -425,6 +425,7 @@ static int load_chain(PyObject *obj, Chain *ch) {
 }
 
 static PyObject *py_fk(PyObject *self, PyObject *args) {
+    (void)self;
     PyObject *chain, *qo, *outo;
     Chain ch;
     Buf q = {0}, out = {0};
@@ -446,6 +447,7 @@ fail:
 }
 
 static PyObject *py_jacobian(PyObject *self, PyObject *args) {
+    (void)self;
     PyObject *chain, *qo, *outo;
     Chain ch;
     Buf q = {0}, out = {0};
@@ -462,6 +464,7 @@ fail:
 }
 
 static PyObject *py_dls(PyObject *self, PyObject *args) {
+    (void)self;
     PyObject *chain, *qo, *go;
     Chain ch;
     Options o;
@@ -543,7 +546,8 @@ static PyObject *py_near(PyObject *self, PyObject *args) {
             int meet = 1;
             for (int i = 0; i < 3 && meet; i++) meet = lo[r][i] <= ohi[i] + reach && olo[i] <= hi[r][i] + reach;
             if (!meet) continue;
-            Py_ssize_t cell = r * ncol + c, a = (Py_ssize_t)l[cells_at + cell], b = (Py_ssize_t)l[cells_at + ncells + cell];
+            Py_ssize_t cell = r * ncol + c;
+            Py_ssize_t a = (Py_ssize_t)l[cells_at + cell], b = (Py_ssize_t)l[cells_at + ncells + cell];
             if (a < 0 || b > nl - order_at) goto bad;
             for (Py_ssize_t k = a; k < b; k++) {
                 Py_ssize_t pi = (Py_ssize_t)l[order_at + k];
@@ -589,6 +593,6 @@ static PyMethodDef methods[] = {
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_ik", "Compiled kinematics for affpddl.semattach.kernel.",
-                                    -1, methods};
+                                    -1, methods, NULL, NULL, NULL, NULL};
 
 PyMODINIT_FUNC PyInit__ik(void) { return PyModule_Create(&module); }

@@ -53,8 +53,8 @@ try:
 except ImportError:  # not built: the Python path
     _ik = None
 
-__all__ = ["IKOptions", "Answer", "Chain", "Memo", "chain", "dls", "native", "reach_options", "best_options", "python_path",
-           "NO_NATIVE_ENV"]
+__all__ = ["IKOptions", "Answer", "Chain", "Memo", "chain", "dls", "native", "reach_options", "best_options",
+           "python_path", "NO_NATIVE_ENV"]
 
 NO_NATIVE_ENV = "AFFPDDL_NO_NATIVE"
 MODES = {"pose": 0, "position": 1, "axis": 2, "zaxis": 3}
@@ -168,7 +168,8 @@ class Chain:
             q = pin.integrate(model, pin.neutral(model), rng.uniform(-math.pi, math.pi, model.nv))
             J = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
             T = data.oMf[frame_id].homogeneous
-            if not (np.allclose(self.fk(q), T, atol=1e-9, rtol=0) and np.allclose(self.jacobian(q), J, atol=1e-9, rtol=0)):
+            if not (np.allclose(self.fk(q), T, atol=1e-9, rtol=0)
+                    and np.allclose(self.jacobian(q), J, atol=1e-9, rtol=0)):
                 return False
         return True
 
@@ -190,10 +191,11 @@ REACH_STALL = 10
 REACH_STALL_RATIO = 0.98
 
 
-def reach_options(position_only: bool, tol: float, rot_tol: float, max_iter: int, damping: float) -> IKOptions:
+def reach_options(position_only: bool, tol: float, rot_tol: float, max_iter: int, damping: float,
+                  stall: bool = True) -> IKOptions:
     """RobotModel.ik's loop: the last iterate answered (the converged one), limits by clipped angles, the
-    stagnation exit of REACH_STALL."""
-    return _reach_options(position_only, tol, rot_tol, max_iter, damping, REACH_STALL)
+    stagnation exit of REACH_STALL (none when not `stall`)."""
+    return _reach_options(position_only, tol, rot_tol, max_iter, damping, REACH_STALL if stall else 0)
 
 
 @lru_cache(maxsize=256)

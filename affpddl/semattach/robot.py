@@ -329,10 +329,13 @@ class RobotModel:
 
     def ik(self, target: np.ndarray, q0: np.ndarray | None = None, *, position_only: bool = False,
            tol: float = 1e-4, rot_tol: float = 1e-3, max_iter: int = 100, starts: int = 10, seed: int = 0,
-           damping: float = 1e-2, collision_free: bool = False, frame: str | None = None) -> IKResult:
+           damping: float = 1e-2, collision_free: bool = False, frame: str | None = None,
+           stall: bool = True) -> IKResult:
         """Damped-least-squares IK to a 4x4 target, joint limits enforced; q0 first, then seeded random starts.
 
         The target is screened first: a position outside the arm's reach sphere is rejected without iterating.
+        A start that stagnates is given up (kernel.REACH_STALL) unless `stall` is False (a caller that expects slow
+        convergence, e.g. near a singularity, and gives it a longer budget).
         """
         target = np.asarray(target, dtype=float)
         if not self.can_possibly_reach(target[:3, 3]):
@@ -340,7 +343,7 @@ class RobotModel:
         fid = self.ee_frame if frame is None else self.model.getFrameId(frame)
         goal = pin.SE3(target[:3, :3], target[:3, 3])
         rng = np.random.default_rng(seed)
-        opts = kernel.reach_options(position_only, tol, rot_tol, max_iter, damping)
+        opts = kernel.reach_options(position_only, tol, rot_tol, max_iter, damping, stall)
         total, best_err, reason = 0, math.inf, "no convergence"
         for start in range(starts):
             q = (self._neutral.copy() if q0 is None else np.asarray(q0, dtype=float)) if start == 0 \

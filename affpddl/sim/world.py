@@ -1029,8 +1029,9 @@ class SimWorld:
             T[:3, :3] = T0[:3, :3] @ _exp3(w * t)
             T[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * t
             res = robot_model.ik(T, q_prev, starts=1, frame=frame)
-            if not res.success:  # slow convergence near a singularity or a limit: longer from the same seed
-                res = robot_model.ik(T, q_prev, starts=1, frame=frame, max_iter=500)
+            if not res.success:  # slow convergence near a singularity or a limit: longer from the same seed (and
+                # no stagnation exit: its iterates are the first call's, so the answers are those without one)
+                res = robot_model.ik(T, q_prev, starts=1, frame=frame, max_iter=500, stall=False)
             if not res.success:
                 self.last_failure = f"no IK solution at waypoint {i}/{n} ({res.reason}, error {res.error:.4f} m)"
                 return None
