@@ -8,8 +8,8 @@ line and a caret, and ends with exit code 2 (see affpddl.exitcodes).
 from __future__ import annotations
 
 import sys
+import time
 import traceback
-from contextlib import contextmanager
 from functools import wraps
 from pathlib import Path
 
@@ -19,6 +19,7 @@ from affpddl import __version__, exitcodes
 from affpddl.diagnostics import Diagnostic, DiagnosticError, Severity
 from affpddl.export import domain_text, plain_domain, plain_problem, problem_text
 from affpddl.frontend import Task, load
+from affpddl.progress import STARTED, Progress, process_start
 
 
 class _Exit(Exception):
@@ -38,8 +39,12 @@ def _command(fn):
     def run(*args, **kwargs):
         ctx = click.get_current_context()
         debug = ctx.find_root().params.get("debug", False)
+        _progress[0] = Progress.for_stderr()
         try:
-            fn(*args, **kwargs)
+            try:
+                fn(*args, **kwargs)
+            finally:
+                _progress[0].done()
         except DiagnosticError as exc:
             _print_diagnostics(exc.diagnostics)
             errors = sum(1 for d in exc.diagnostics if d.is_error)
@@ -66,13 +71,59 @@ def _command(fn):
     return run
 
 
+_progress = [Progress()]  # the running command's (affpddl.progress: shown only on a terminal)
+
+
+def _stage(label: str, detail=None) -> None:
+    _progress[0].stage(label, detail)
+
+
 def _load(domain: str, problem: str | None) -> Task:
+    _stage("parsing")
     task = load(domain, problem)
     _print_diagnostics(task.diagnostics)
     return task
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+def _cache_option(fn):
+    """`--no-cache` on a command that builds geometry: the analysis cache (affpddl.cache) off while it runs."""
+
+    @click.option("--no-cache", "no_cache", is_flag=True,
+                  help="Neither read nor write the analysis cache (shape analyses kept by geometry in "
+                       "$AFFPDDL_CACHE_DIR, else $XDG_CACHE_HOME/affpddl or ~/.cache/affpddl; "
+                       "AFFPDDL_CACHE_DIR=off turns it off for good).")
+    @wraps(fn)
+    def run(*args, no_cache: bool = False, **kwargs):
+        from affpddl import cache
+
+        cache.disable(no_cache)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            cache.disable(False)
+
+    return run
+
+
+class _Program(click.Group):
+    """The command group; records when the run started: the process's start when it is the program (called with
+    the process's own arguments), else when the call began (a command run in-process, as tests and the benchmarks
+    do)."""
+
+    def main(self, args=None, *rest, **kwargs):
+        _run_start[0] = process_start() if args is None else time.monotonic()
+        return super().main(args, *rest, **kwargs)
+
+
+_run_start = [STARTED]
+
+
+def started() -> float:
+    """When this run started (time.monotonic()): `--timeout` counts from there."""
+    return _run_start[0]
+
+
+@click.group(cls=_Program, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(__version__, prog_name="affpddl")
 @click.option("--debug", is_flag=True, help="Show a traceback when affpddl itself fails (exit code 70).")
 def main(debug: bool) -> None:
@@ -94,20 +145,35 @@ def main(debug: bool) -> None:
 @main.command()
 @click.argument("domain", type=click.Path(dir_okay=False))
 @click.argument("problem", type=click.Path(dir_okay=False), required=False)
+@click.option("--geometry", is_flag=True,
+              help="Also build the problem's scene and report every geometric fault, without planning.")
 @_command
-def check(domain: str, problem: str | None) -> None:
+def check(domain: str, problem: str | None, geometry: bool) -> None:
     """Parse and check DOMAIN (and PROBLEM against it).
 
     Prints a one-line summary, or every error found as FILE:LINE:COL: error:
     with the source line and a caret (exit code 2).  Warnings (a requirement
     used but not declared, say) are printed and do not fail the check.
 
+    With --geometry the scene is built as the planner builds it and every fault
+    is reported at its entry: bodies inside obstacles or floating above any
+    support, the robot's joints unknown or outside their limits, regions inside
+    walls, sizes that look like millimetres or inches in a metre scene.
+
     \b
     Example:
-      affpddl check domains/tooluse.pddl problems/push-screwdriver.pddl
+      affpddl check domains/tooluse.pddl problems/push-screwdriver.pddl --geometry
     """
     task = _load(domain, problem)
-    click.echo(summary(task))
+    if geometry:
+        if task.problem is None or task.problem.scene is None:
+            raise click.UsageError("--geometry needs a PROBLEM with a (:scene ...)")
+        from affpddl.semattach.scenecheck import scene_faults
+
+        faults = scene_faults(task.problem.scene, Path(problem).resolve().parent, task.problem.span)
+        if faults:
+            raise DiagnosticError(faults)
+    click.echo(summary(task) + ("; the scene's geometry is sound" if geometry else ""))
 
 
 def summary(task: Task) -> str:
@@ -203,17 +269,13 @@ def _write(text: str, output: str | None) -> None:
     "--format", "fmt", type=click.Choice(["bt", "plan", "json"]), default="bt", show_default=True,
     help="bt: BehaviorTree.CPP v4 XML; plan: an IPC plan (the order the tree's actions tick); json: plan and statistics.",
 )
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
-@click.option(
-    "--cache-dir", type=click.Path(file_okay=False),
-    help="Keep the tools' shape analyses (convex parts, superquadrics) in this folder and reuse them in later runs "
-         "(off by default: then nothing but the input files and the meshes they name is read).",
-)
 @_command
+@_cache_option
 def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None,
-         allow_code: bool, cache_dir: str | None) -> None:
+         allow_code: bool) -> None:
     """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
 
     Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
@@ -229,31 +291,20 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
 
     task = _load(domain, problem)
     if task.domain.attachments:
-        with _shape_cache(cache_dir):
-            result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
+        result, backend = _semantic(task, domain, problem, allow_code, timeout, max_expansions)
         _write(_render_semantic(task, result, fmt), output)
         if output not in (None, "-"):
             click.echo(f"wrote {output}", err=True)
         return
-    result = _search(lambda: plan_task(task.domain, task.problem, timeout=timeout, max_expansions=max_expansions), problem)
+    from affpddl.planner.limits import Deadline
+
+    _stage("planning")
+    result = _search(lambda: plan_task(task.domain, task.problem, max_expansions=max_expansions,
+                                       deadline=Deadline(timeout, start=started())), problem)
+    _progress[0].done()
     _write(render_plan(task.domain, task.problem, result, fmt), output)
     if output not in (None, "-"):
         click.echo(f"wrote {output}", err=True)
-
-
-@contextmanager
-def _shape_cache(folder: str | None):
-    """Shape analyses kept in `folder` while the block runs (affpddl.semattach.shapes.parts); None: in memory only."""
-    if folder is None:
-        yield
-        return
-    from affpddl.semattach.shapes.parts import set_disk_cache
-
-    set_disk_cache(folder)
-    try:
-        yield
-    finally:
-        set_disk_cache(None)
 
 
 def _search(run, file: str, allow_none: bool = False):
@@ -265,10 +316,12 @@ def _search(run, file: str, allow_none: bool = False):
     try:
         result = run()
     except SearchLimit as exc:
+        _progress[0].done()
         click.echo(f"affpddl: no plan yet: {exc.reason} after {exc.stats.expanded} expansions", err=True)
         raise _Exit(exitcodes.LIMIT) from None
     except GroundingError as exc:
         raise DiagnosticError([Diagnostic.at_file(file, str(exc))]) from None
+    _progress[0].done()
     if not result.found and not allow_none:
         click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
         raise _Exit(exitcodes.NO_PLAN)
@@ -280,15 +333,84 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result and the
     backend that answered its attachments (its notes explain the geometric decisions). With `explain`, a
     search that finds no plan returns its result (the trace says why) instead of ending the command."""
-    from affpddl.planner.expansion import Expander
-    from affpddl.semattach.interface import backend_for
+    from affpddl.planner.limits import Deadline
 
-    backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
-                          ignore_collisions=ignore_collisions)
-    world = getattr(getattr(backend, "builtin", None), "world", None)
-    _print_diagnostics(Diagnostic(Severity.WARNING, span, message) for message, span in getattr(world, "repairs", ()))
-    expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions)
-    return _search(expander.solve, domain_file, allow_none=explain), backend
+    # --timeout counts from the process's start (imports and geometry included), as the user's clock does
+    deadline = Deadline(timeout, start=started())
+    built, expanders = [], []
+
+    def run():
+        deadline.check("before the scene's geometry was built")
+        _stage("geometry: the scene and the robot")
+        from affpddl.planner.expansion import Expander
+        from affpddl.semattach.interface import backend_for
+
+        backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
+                              ignore_collisions=ignore_collisions)
+        built.append(backend)
+        world = getattr(getattr(backend, "builtin", None), "world", None)
+        _progress[0].done()
+        _print_diagnostics(Diagnostic(Severity.WARNING, span, message)
+                           for message, span in getattr(world, "repairs", ()))
+        deadline.check("while the scene's geometry was built")
+        expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions,
+                            started=started())
+        expanders.append(expander)
+        _stage("planning", lambda: f"{expander.stats.expanded} expansions")
+        return expander.solve()
+
+    result = _search(lambda: _within(deadline, run, lambda: expanders[0].stats if expanders else None),
+                     domain_file, allow_none=explain)
+    backend = built[0]
+    return result, backend
+
+
+class _Overrun(BaseException):
+    """The time limit, raised by the alarm in whatever was running (a BaseException: no `except Exception` in
+    the geometry code can take it for a failed query)."""
+
+
+def _within(deadline, run, stats):
+    """`run()`, interrupted by an alarm shortly after `deadline` (`--timeout`) when the cooperative checks (before
+    each predicate, between expansions) come too late: inside a long geometric query or the scene's geometry
+    being built.  A call into compiled code is interrupted when it returns, an import when it is done.  Only in
+    the main thread of a system with `setitimer`; elsewhere the cooperative checks alone."""
+    import signal
+    import threading
+
+    from affpddl.planner.limits import SearchLimit, SearchStats
+
+    remaining = deadline.remaining()
+    if remaining is None or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        return run()
+
+    armed = [True]
+
+    def alarm(signum, frame):
+        # never inside an import (a half-imported module would stay broken in sys.modules; trimesh's optional
+        # imports even take any BaseException for a missing library): the timer fires again every 20 ms, so
+        # the limit lands when the import is done, or after code that swallowed it
+        if not armed[0]:
+            return
+        f = frame
+        while f is not None:
+            if f.f_code.co_filename.startswith("<frozen importlib"):
+                return
+            f = f.f_back
+        raise _Overrun()
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    try:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, remaining + 0.05 + 0.02 * deadline.seconds, 0.02)
+            return run()
+        finally:
+            armed[0] = False
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+    except _Overrun:
+        signal.signal(signal.SIGALRM, previous)
+        raise SearchLimit(f"the time limit ({deadline.seconds:g} s) was reached", stats() or SearchStats()) from None
 
 
 def _render_semantic(task: Task, result, fmt: str) -> str:
@@ -312,10 +434,11 @@ def _render_semantic(task: Task, result, fmt: str) -> str:
 @click.argument("domain", type=click.Path(dir_okay=False))
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after this many expansions (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @_command
+@_cache_option
 def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_code: bool) -> None:
     """Plan, and print the reasoning step by step as the thesis lists it: which
     condition failed, its RelationTuples, which dispositions can change, which
@@ -337,8 +460,8 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
         click.echo(json.dumps(data, indent=2))
     else:
         click.echo(explain_text(result, getattr(getattr(backend, "builtin", None), "notes", [])), nl=False)
-    if not result.found:  # the reasoning is the answer to "why no plan?"; the exit code still says so
-        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+    if not result.found:  # the reasoning (its "No plan:" line, or the JSON's trace) says why, once; the exit code
+        click.echo("affpddl: no plan exists (the reason is the explanation's last step)", err=True)
         raise _Exit(exitcodes.NO_PLAN)
 
 
@@ -375,16 +498,19 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--tree", "tree_file", type=click.Path(dir_okay=False), help="Also write the tree that is run (BT.CPP XML).")
 @click.option("--gif", "gif_file", type=click.Path(dir_okay=False), help="Record the run as an animated GIF.")
+@click.option("--gif-size", default="320,240", show_default=True, help="The GIF's width,height in pixels.")
 @click.option("--replans", type=click.IntRange(min=0), default=2, show_default=True,
               help="Re-plan from the observed state at most this many times when the tree fails.")
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, each time (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3): the first plan's counted from the start of the run, "
+                   "each re-plan's from its own start.")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Planning expansion limit (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
 @click.option("--ignore-collisions", is_flag=True,
               help="Diagnostic: plan and move as if a held tool had no collision geometry (the arm still avoids "
                    "obstacles); physics alone decides whether the tool passes.")
 @_command
-def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansions, allow_code,
+@_cache_option
+def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, max_expansions, allow_code,
              ignore_collisions) -> None:
     """Plan, then run the tree in BehaviorTree.CPP with its leaves acting in a PyBullet world of the scene.
 
@@ -400,6 +526,10 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     from affpddl.sim.render import GifRecorder
     from affpddl.sim.world import SimWorld
 
+    _writable(gif_file, (".gif",), "the run", "'--gif'")
+    gif_w, gif_h = (int(v) for v in _floats(gif_size, 2, "--gif-size"))
+    if gif_w < 16 or gif_h < 16 or gif_w * gif_h > 4_000_000:
+        raise click.BadParameter(f"{gif_size!r}: a GIF of 16 x 16 to 4 megapixels", param_hint="'--gif-size'")
     task = _load(domain, problem)
     result, backend = _geometric(task, domain, problem, allow_code, timeout, max_expansions,
                                  ignore_collisions=ignore_collisions)
@@ -407,13 +537,23 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
         _write(to_xml(result.tree), tree_file)
         click.echo(f"wrote {tree_file}", err=True)
     with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
-        executor = Executor(task.domain, task.problem, backend, sim, timeout=timeout)
-        recorder = GifRecorder(sim, gif_file) if gif_file else None
+        recorder = None
+        if gif_file:  # framed on the task (the goal's objects and regions, the tools), the running action below
+            from affpddl.sim.overlays import task_focus, task_regions
+            from affpddl.sim.render import task_camera
+
+            camera = task_camera(sim, task_focus(task.problem, task.domain, result), gif_w, gif_h,
+                                 regions=task_regions(backend, task.problem))
+            recorder = GifRecorder(sim, gif_file, camera=camera, width=gif_w, height=gif_h, robot_alpha=0.5)
+        executor = _captioned(Executor, recorder)(task.domain, task.problem, backend, sim, timeout=timeout)
+        _stage("simulating", lambda: f"{sim.time:.1f} s simulated")
         try:
             outcome = executor.execute(replans=replans, first=result)
         finally:
             if recorder is not None:
+                _stage("writing the GIF")
                 recorder.save()
+    _progress[0].done()
     for n, run in enumerate(outcome.runs, 1):
         label = "tree" if n == 1 else f"tree {n} (re-planned)"
         click.echo(f"{label}: {run.status.lower()}; executed: {', '.join(run.executed) or 'nothing'}"
@@ -425,6 +565,30 @@ def simulate(domain, problem, tree_file, gif_file, replans, timeout, max_expansi
     click.echo("success" if outcome.success else f"failure: {outcome.reason}")
     if not outcome.success:
         raise _Exit(exitcodes.NO_PLAN)
+
+
+def _captioned(executor_class, recorder):
+    """The executor class whose actions, while they run, are the GIF's caption."""
+    if recorder is None:
+        return executor_class
+    from affpddl.bt.model import label
+
+    class Captioned(executor_class):
+        def run_action(self, leaf, state, following):
+            recorder.caption = f"running: {label(leaf)}"
+            try:
+                return super().run_action(leaf, state, following)
+            finally:
+                recorder.caption = ""
+
+    return Captioned
+
+
+def _writable(path: str | None, suffixes: tuple[str, ...], what: str, option: str) -> None:
+    """Refuse (exit 2, before any work) a file name whose extension is not one the command writes."""
+    if path is not None and not path.lower().endswith(suffixes):
+        raise click.BadParameter(f"{path!r}: cannot write {what} as {Path(path).suffix or 'a file without an extension'}"
+                                 f"; name it {' or '.join(suffixes)}", param_hint=option)
 
 
 def _floats(text: str | None, n: int, what: str):
@@ -447,33 +611,97 @@ def _floats(text: str | None, n: int, what: str):
 @click.option("--eye", help="Camera position x,y,z (default: front-left, above).")
 @click.option("--target", help="Point the camera looks at, x,y,z (default: the scene's centre).")
 @click.option("--size", default="800,600", show_default=True, help="Image width,height in pixels.")
-@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit (exit 3).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Planning time limit, from the start of the run (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@click.option("--inset", is_flag=True, help="Add a panel on the right (the picture gets wider): a top-down view of "
+                                            "the task region with a scale bar, and the colours' key.")
+@click.option("--whole", is_flag=True, help="Frame the whole scene and the robot, not only the task region.")
+@click.option("--opaque-robot", is_flag=True, help="Draw the robot opaque (by default it is translucent).")
+@click.option("--tree-collapse", is_flag=True, help="In the tree picture, draw each PPA as one box.")
 @_command
-def render(domain, problem, output, tree_file, eye, target, size, timeout, allow_code) -> None:
+@_cache_option
+def render(domain, problem, output, tree_file, eye, target, size, timeout, allow_code, inset, whole, opaque_robot,
+           tree_collapse) -> None:
     """Plan, and draw the scene: the tool prototype (its length and width from Algorithm 1) at the hardest
-    target, the chosen tool's contact region (red) and grasp point (green), the goal regions (blue)."""
-    from affpddl.sim.render import Camera, default_camera, render_png
+    target, the chosen tool's contact region (red) and grasp point (green), the goal regions (blue), the plan
+    (or why there is none) in the caption.
+
+    The camera frames the task (the goal's objects and regions, the chosen tools, the obstacles around them;
+    --whole: everything), the robot is drawn translucent so that it hides nothing.  Without a plan the scene
+    is still drawn, the reason in the caption, and the exit code is 1 (no tree is drawn)."""
+    from affpddl.sim.overlays import KEY, plan_caption, planning_overlays, task_focus, task_regions
+    from affpddl.sim.render import Camera, default_camera, render_png, task_camera, with_inset
     from affpddl.sim.tree_svg import tree_png, tree_svg
-    from affpddl.sim.overlays import planning_overlays
     from affpddl.sim.world import SimWorld
 
+    _writable(output, (".png",), "the scene picture", "'-o' / '--output'")
+    _writable(tree_file, (".svg", ".png"), "the tree picture", "'--tree'")
     width, height = (int(v) for v in _floats(size, 2, "--size"))
     eye_v, target_v = _floats(eye, 3, "--eye"), _floats(target, 3, "--target")
     task = _load(domain, problem)
-    result, backend = _geometric(task, domain, problem, allow_code, timeout, None)
+    if not task.domain.attachments or all(a.is_python for a in task.domain.attachments.values()):
+        raise DiagnosticError([Diagnostic.at_file(
+            domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
+    result, backend = _semantic(task, domain, problem, allow_code, timeout, None, explain=True)
+    backend = backend.builtin
+    focus, regions = task_focus(task.problem, task.domain, result), task_regions(backend, task.problem)
     with SimWorld.from_scene(task.problem.scene, Path(problem).resolve().parent) as sim:
-        camera = default_camera(sim, width, height)
+        camera = default_camera(sim, width, height) if whole else task_camera(sim, focus, width, height,
+                                                                              regions=regions)
         if eye_v or target_v:
             camera = Camera(eye_v or camera.eye, target_v or camera.target, camera.up, width, height, camera.fov)
-        render_png(sim, output, camera, planning_overlays(backend, result, task.domain))
+        image = render_png(sim, output, camera, planning_overlays(backend, result if result.found else None,
+                                                                  task.domain),
+                           robot_alpha=1.0 if opaque_robot else 0.35, caption=plan_caption(task.problem, result))
+        if inset:
+            from affpddl.sim.render import bounding_boxes
+
+            image = with_inset(sim, image, bounding_boxes(sim, focus) + list(regions), key=KEY,
+                               robot_alpha=1.0 if opaque_robot else 0.35)
+            image.save(output, format="PNG")
     click.echo(f"wrote {output}", err=True)
+    if not result.found:
+        click.echo(f"affpddl: no plan exists: {result.reason}", err=True)
+        raise _Exit(exitcodes.NO_PLAN)
     if tree_file:
         if tree_file.lower().endswith(".png"):
-            tree_png(result.tree, tree_file)
+            tree_png(result.tree, tree_file, collapse=tree_collapse)
         else:
-            _write(tree_svg(result.tree), tree_file)
+            _write(tree_svg(result.tree, collapse=tree_collapse), tree_file)
         click.echo(f"wrote {tree_file}", err=True)
+
+
+@main.command()
+@click.argument("grid", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), required=True,
+              help="The folder for the problems, trials.jsonl, the summaries and the pictures.")
+@click.option("--jobs", type=click.IntRange(min=1), help="Worker processes (default: the machine's cores).")
+@click.option("--ray", "ray_address", is_flag=False, flag_value="local", default=None, metavar="[ADDRESS]",
+              help="Run the trials as Ray tasks: a local Ray, or the cluster at ADDRESS ('auto': the running one). "
+                   "Needs pip install 'affpddl[ray]'.")
+@click.option("--max-cells", type=click.IntRange(min=1), help="Run only the grid's first N cells.")
+@click.option("--resume", is_flag=True, help="Keep the trials already in OUT/ and run only the others.")
+@_command
+def evaluate(grid, out_dir, jobs, ray_address, max_cells, resume) -> None:
+    """Run an evaluation GRID (TOML: tool families x task templates x placements x seeds, docs/evaluate.md):
+    every cell planned, the plan simulated or the rejected tool forced, K perturbed starts; one JSON line
+    per trial in OUT/trials.jsonl, summaries and pictures beside it.  Exit 0 when the run is complete
+    (whatever the trials found), 2 on a bad grid (nothing is run), 130 when interrupted (OUT/ stays
+    consistent: --resume goes on)."""
+    import os
+
+    from affpddl.evaluate.runner import evaluate as run
+
+    if ray_address is not None:
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise click.UsageError("--ray needs Ray: pip install 'affpddl[ray]'") from None
+    summary = run(grid, out_dir, jobs=jobs or os.cpu_count() or 1, use_ray=ray_address is not None,
+                  ray=None if ray_address in (None, "local") else ray_address, max_cells=max_cells, resume=resume)
+    a = summary["all"]
+    click.echo(f"{a['cells']} cells: {a['accepted']} accepted, {a['accepted_success']} succeeded; {a['rejected']} "
+               f"rejected, {a['forced_success']} of {a['forced_tried']} forced succeeded; wrote {out_dir}/summary.md")
 
 
 @main.command()
@@ -484,7 +712,7 @@ def evaluators() -> None:
     the robot or a region.  A relation evaluator's first kind is the tuple's
     entity, the others its parameters.
     """
-    from affpddl.semattach.registry import EVALUATORS, ROBOT_MODELS
+    from affpddl.model.registry import EVALUATORS, ROBOT_MODELS
 
     width = max(len(name) for name in EVALUATORS)
     for spec in EVALUATORS.values():

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from affpddl.frontend import load
-from affpddl.planner.state import State
-from affpddl.semattach.geometric import GeometricBackend
+from affpddl.model.state import State
+from affpddl.semattach.backend import GeometricBackend
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"

@@ -22,10 +22,11 @@ from PIL import Image  # noqa: E402
 from affpddl.bt import model as bt  # noqa: E402
 from affpddl.frontend import load  # noqa: E402
 from affpddl.model import scene as sc  # noqa: E402
-from affpddl.semattach.robot import RobotModel, boxes_from_scene, pose_matrix  # noqa: E402
+from affpddl.semattach.kinematics import RobotModel, boxes_from_scene, pose_matrix  # noqa: E402
 from affpddl.sim.render import Box, Camera, GifRecorder, Label, Point, Segment, render_png  # noqa: E402
 from affpddl.sim.tree_svg import tree_png, tree_svg  # noqa: E402
 from affpddl.sim.world import SimWorld  # noqa: E402
+from perturbation import SEEDS, jitter  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # The gripper rolled 90° about its axis: the fingers vertical, the palm's 0.0815 m thickness across the channel.
@@ -180,9 +181,16 @@ def test_an_open_mesh_body_is_the_planners_repaired_surface(scene, tmp_path):
 
 
 # --------------------------------------------------------------------------------------------------- motion --
-def test_bare_gripper_pushes_a_block_and_nothing_else_moves(scene, model):
-    # A 0.12 m cube on the open table, pushed along +x by the fingertips at 0.10 m above the table.
-    block = sc.Body("block", sc.Box((0.12, 0.12, 0.12)), sc.Pose((0.78, 0.0, 0.81)), 0.3)
+def _yaw(angle: float) -> tuple[float, float, float, float]:
+    return (math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_bare_gripper_pushes_a_block_and_nothing_else_moves(scene, model, seed):
+    # A 0.12 m cube on the open table, pushed along +x by the fingertips at 0.10 m above the table; from the
+    # scene as written and with the cube moved by up to 1 mm and turned by up to 1° (tests/perturbation.py).
+    (dx, dy, turn), = jitter(seed)
+    block = sc.Body("block", sc.Box((0.12, 0.12, 0.12)), sc.Pose((0.78 + dx, dy, 0.81), _yaw(turn)), 0.3)
     with_block = dataclasses.replace(scene, bodies={**scene.bodies, "block": block})
     with SimWorld.from_scene(with_block) as sim:
         start = _pose_at(np.eye(3), (0.67, 0.0, 0.85))
@@ -192,7 +200,7 @@ def test_bare_gripper_pushes_a_block_and_nothing_else_moves(scene, model):
         before = sim.snapshot()
         assert not sim.contacts("fetch", "block")
         push = 0.12
-        gap = (0.78 - 0.06) - (0.67 + 0.031)  # block's back face - fingertips
+        gap = (0.78 + dx - 0.06) - (0.67 + 0.031)  # block's back face - fingertips
         assert sim.move_linear(model, q, _pose_at(np.eye(3), (0.67 + push, 0.0, 0.85)), n=20), sim.last_failure
         after = sim.snapshot()
         d = after["block"][:3, 3] - before["block"][:3, 3]
@@ -215,10 +223,20 @@ def test_move_arm_stops_when_the_arm_hits_the_table(sim, model):
     assert "blocked" in sim.last_failure
 
 
-def test_held_tool_follows_the_gripper_and_pushes_the_can(sim, model):
+@pytest.mark.parametrize("seed", SEEDS)
+def test_held_tool_follows_the_gripper_and_pushes_the_can(sim, model, seed):
+    """From the scene as written and with the can moved by up to 1 mm and turned by up to 1°, and the hand's
+    start moved by up to 1 mm (tests/perturbation.py): the tool stays in the grasp, nothing moves the can
+    before the tool touches it, and the can is pushed along the channel."""
+    (cx, cy, turn), (hx, hy, _) = jitter(seed, 2)
+    can = sim.body_pose("can").copy()
+    can[:3, :3] = pose_matrix((0, 0, 0), _yaw(turn))[:3, :3] @ can[:3, :3]
+    can[0, 3] += cx
+    can[1, 3] += cy
+    sim.set_body_pose("can", can)
     pitch = math.radians(8)  # tilted down a little: the tool meets the can low enough not to tip it
     R = np.array([[math.cos(pitch), 0, math.sin(pitch)], [0, 1, 0], [-math.sin(pitch), 0, math.cos(pitch)]]) @ ROLLED
-    start = _pose_at(R, (0.90, 0.0, 0.84))
+    start = _pose_at(R, (0.90 + hx, hy, 0.84))
     q = _reach(model, start)
     sim.set_arm(model.to_angles(q))
     # the screwdriver in the hand along the gripper's axis, the grasp 2 cm from the handle's end
@@ -240,7 +258,7 @@ def test_held_tool_follows_the_gripper_and_pushes_the_can(sim, model):
                                             float(np.linalg.norm(s.body_pose("can")[:3, 3] - can0)))
 
     sim.add_step_hook(watch)
-    goal = _pose_at(R, (1.07, 0.0, 0.84))
+    goal = _pose_at(R, (1.07 + hx, hy, 0.84))
     assert sim.move_linear(model, q, goal, n=20), sim.last_failure
     sim.remove_step_hook(watch)
     assert log["dev"] < 2e-3
@@ -280,7 +298,7 @@ def test_the_motion_checks_bound_a_held_tool_and_keep_it_off_the_robot(model):
     reach checks (tool against obstacles only) do not see."""
     import coal
 
-    from affpddl.semattach.motion import Collisions, lever_arms
+    from affpddl.semattach.motions import Collisions, lever_arms
 
     rng = np.random.default_rng(1)
     bare = lever_arms(model)
@@ -362,14 +380,46 @@ def test_tree_svg_is_well_formed_and_byte_stable(tmp_path):
     root = ET.fromstring(svg.encode("utf-8"))
     ns = "{http://www.w3.org/2000/svg}"
     assert root.tag == f"{ns}svg"
-    texts = [t.text for t in root.iter(f"{ns}text")]
+    groups = [g for g in root.findall(f"{ns}g")]
+    legend = [g for g in groups if g.get("class") == "legend"]
+    drawn = [g for g in groups if g.get("class") != "legend"]
+    assert len(legend) == 1  # the key to the symbols, above the tree
+    legend_texts = " ".join(t.text for t in legend[0].iter(f"{ns}text"))
+    for key in ("reactive sequence", "sequence with memory", "reactive fallback", "condition", "action", "*n"):
+        assert key in legend_texts, key
+    texts = [t.text for g in drawn for t in g.iter(f"{ns}text")]
     assert 'push <can> & "go"' in texts  # escaped in the file, intact when read
     assert "push(fetch,screwdriver,can,beyond)*L1" in texts
     assert "→" in texts and "→*" in texts and "?" in texts and "↻ 3" in texts and "¬" in texts
     leaves = [n for _, n in bt.walk(tree) if isinstance(n, bt.LEAVES)]
-    assert len(list(root.iter(f"{ns}ellipse"))) == sum(isinstance(n, bt.Condition) for n in leaves)
-    # leaves left to right in their order, parents centred over their children
-    cond_x = [float(e.get("cx")) for e in root.iter(f"{ns}ellipse")]
-    assert cond_x[0] < cond_x[1]
+    ellipses = [e for g in drawn for e in g.iter(f"{ns}ellipse")]
+    assert len(ellipses) == sum(isinstance(n, bt.Condition) for n in leaves)
+    # consecutive leaves stack in a column: top to bottom in their order, one x
+    at = [(g.find(f"{ns}text").text, float(g.find(f"{ns}ellipse").get("cx")), float(g.find(f"{ns}ellipse").get("cy")))
+          for g in drawn if g.get("class") == "condition"]
+    (_, x2, y2), = [a for a in at if a[0] == "canReachObj(fetch,screwdriver)"]
+    # the grasp's preconditions (robotHandEmpty, canReachObj) in one column, in their order
+    assert any(t == "robotHandEmpty(fetch)" and abs(x - x2) < 60 and y < y2 for t, x, y in at)
     png = tree_png(tree, tmp_path / "tree.png")
     assert Image.open(tmp_path / "tree.png").size == png.size and png.size[0] > 200
+
+
+def test_a_planned_tree_fits_a_screen_and_collapses_into_its_ppas(tmp_path):
+    """pull-then-push's tree (three PPAs, 23 leaves) was 6644 x 741 px; stacked it fits 2100 px, and each PPA
+    collapsed into one box (its postconditions, its action) it fits a 1920 x 1080 screen."""
+    from affpddl.planner.expansion import Expander
+    from affpddl.semattach.interface import backend_for
+
+    domain, problem = ROOT / "domains/tooluse.pddl", ROOT / "problems/pull-then-push.pddl"
+    task = load(domain, problem)
+    result = Expander(task.domain, task.problem, backend_for(task.domain, task.problem, domain, problem, False)).solve()
+    full = tree_png(result.tree, tmp_path / "full.png")
+    assert full.size[0] <= 2100 and full.size[1] <= 1080, full.size
+    collapsed = tree_png(result.tree, tmp_path / "collapsed.png", collapse=True)
+    assert collapsed.size[0] <= 1920 and collapsed.size[1] <= 1080, collapsed.size
+    svg = ET.fromstring(tree_svg(result.tree, collapse=True).encode("utf-8"))
+    ns = "{http://www.w3.org/2000/svg}"
+    ppas = [g for g in svg.findall(f"{ns}g") if g.get("class") == "ppa"]
+    assert len(ppas) == 3  # the push, the augment (then push) and the pull
+    lines = [" ".join(t.text for t in g.iter(f"{ns}text")) for g in ppas]
+    assert any(line.startswith("? objectAtPose(can,aside) ⇐ push(can,aside,fetch)") for line in lines), lines

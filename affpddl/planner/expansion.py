@@ -43,7 +43,7 @@ from affpddl.bt import model as bt
 from affpddl.model import model as m
 from affpddl.planner.regression import SearchLimit, SearchStats
 from affpddl.planner.relevance import Dependency, RelevanceIndex, dependencies_of
-from affpddl.planner.state import CONTEXT, State, ground_atom, substitute, tuple_changes
+from affpddl.model.state import CONTEXT, State, ground_atom, substitute, tuple_changes
 from affpddl.semattach.interface import Backend
 from affpddl.model.relations import builtin_relation
 
@@ -131,7 +131,8 @@ class _Failure(Exception):
 class Expander:
     def __init__(self, domain: m.Domain, problem: m.Problem, backend: Backend, *,
                  max_expansions: int | None = None, timeout: float | None = None, max_ticks: int = 400,
-                 initial: State | None = None) -> None:
+                 initial: State | None = None, started: float | None = None) -> None:
+        """`timeout` (seconds) counts from `started` (a `time.monotonic()` reading), by default from now."""
         self.domain = domain
         self.problem = problem
         self.backend = backend
@@ -142,7 +143,7 @@ class Expander:
         self.stats = SearchStats()
         self.trace: list[Trace] = []
         self.max_expansions = max_expansions
-        self.deadline = time.monotonic() + timeout if timeout else None
+        self.deadline = (time.monotonic() if started is None else started) + timeout if timeout else None
         self.timeout = timeout
         self.max_ticks = max_ticks
         self._changeable: dict[tuple, bool] = {}
@@ -570,13 +571,35 @@ class Expander:
         return False
 
     def failure_reason(self) -> str:
+        """Why the search found no tree: the last condition whose every alternative failed (the goal's, for a
+        search that ran out), with each alternative's reason: those rejected outright, and for each one tried,
+        the condition below it that could not be achieved, with that condition's own rejections."""
         expands = [t for t in self.trace if t.kind == "exhausted"]
         if not expands:
             return "every alternative was tried"
         last = expands[-1]
+        end = max(i for i, t in enumerate(self.trace) if t is last)
+        tried = [(i, t.chosen) for i, t in enumerate(self.trace[:end])
+                 if t.kind == "expand" and t.chosen and t.condition == last.condition]
         parts = [f"{last.condition} could not be achieved"]
         if last.unchangeable:
             parts.append("unchangeable: " + "; ".join(last.unchangeable))
+        reasons = []
+        for k, (start, chosen) in enumerate(tried):
+            stop = tried[k + 1][0] if k + 1 < len(tried) else end
+            below = [t for t in self.trace[start + 1:stop] if t.kind == "exhausted"]
+            if below:
+                sub = below[-1]
+                why = f"{sub.condition} could not be achieved"
+                if sub.rejected:
+                    why += " (" + "; ".join(sub.rejected) + ")"
+                elif sub.unchangeable:
+                    why += " (unchangeable: " + "; ".join(sub.unchangeable) + ")"
+                reasons.append(f"{chosen}: {why}")
+            else:
+                reasons.append(f"{chosen}: its tree was given up")
+        if reasons:
+            parts.append("tried: " + "; ".join(reasons))
         if last.rejected:
             parts.append("rejected: " + "; ".join(last.rejected))
         if not last.rejected and not last.changeable:
