@@ -1,7 +1,8 @@
 /* Compiled kinematics of a serial arm: forward kinematics of a tool frame, its Jacobian, and the damped-least-squares
- * IK loop of affpddl/semattach/kernel.py (whose Python path is the reference: the same arithmetic, step for step).
+ * IK loop of affpddl/semattach/kinematics/dls.py (whose Python path is the reference: the same arithmetic, step for
+ * step).
  *
- * A chain is a flat float64 buffer (kernel.py's `Chain.pack` writes it; the layout is CHAIN_* below): the joints in
+ * A chain is a flat float64 buffer (chain.py's `Chain` packs it; the layout is HEAD and STRIDE below): the joints in
  * Pinocchio's order, each a fixed placement in its parent joint's frame (parent 0: the world) followed by its
  * motion (a revolute joint with one configuration entry, an unbounded revolute joint stored as (cos, sin), or a
  * prismatic joint) about or along a unit axis, with its limits; then the tool frame, a fixed placement in one
@@ -275,19 +276,21 @@ static int spd_solve(double *A, double *b, int m) {
 }
 
 typedef struct {
-    int mode, max_iter, stall_window, keep_best, clip_angles;
+    int mode, max_iter, stall_window, clip; /* clip: 0 none, 1 the bounded entries, 2 through the angles */
     double w_rot, damping, tol, rot_tol, stall_ratio;
 } Options;
 
 typedef struct {
     int iterations, converged, singular;
-    double pe, ang;
+    double pe, ang, best_pe, best_ang;
 } Outcome;
 
-/* The DLS loop of kernel.py's `_python_dls` (see its docstring for the rules); q in: the start, out: the answer. */
-static void dls(const Chain *ch, double *q, const double *gR, const double *gp, const Options *o, Outcome *res) {
+/* The DLS loop of dls.py's `_python` (see dls.dls's docstring for the rules); q in: the start, out: the last
+ * configuration (the converged one when converged); best_q out: the best one evaluated. */
+static void dls(const Chain *ch, double *q, double *best_q, const double *gR, const double *gp, const Options *o,
+                Outcome *res) {
     SE3 oMi[MAXJ + 1], oMf;
-    double J[6 * MAXJ], A[36], e[6], x[6], dv[MAXJ], best_q[4 * MAXJ];
+    double J[6 * MAXJ], A[36], e[6], x[6], dv[MAXJ];
     int nv = ch->nv, nq = ch->nq;
     int axis = o->mode == MODE_AXIS || o->mode == MODE_ZAXIS, col = o->mode == MODE_ZAXIS ? 2 : 0;
     int perp = col == 2 ? 0 : 2, m = o->mode == MODE_POSITION ? 3 : 6;
@@ -300,7 +303,10 @@ static void dls(const Chain *ch, double *q, const double *gR, const double *gp, 
         forward(ch, q, oMi, &oMf);
         const double *R = oMf.R;
         double ep[3] = {gp[0] - oMf.p[0], gp[1] - oMf.p[1], gp[2] - oMf.p[2]};
-        if (axis) {
+        if (o->mode == MODE_POSITION) { /* no rotation error */
+            ang = 0.0;
+            e[3] = e[4] = e[5] = 0.0;
+        } else if (axis) {
             double a0 = R[col], a1 = R[3 + col], a2 = R[6 + col];
             double c0 = a1 * g2 - a2 * g1, c1 = a2 * g0 - a0 * g2, c2 = a0 * g1 - a1 * g0;
             double sn = sqrt(c0 * c0 + c1 * c1 + c2 * c2);
@@ -324,12 +330,12 @@ static void dls(const Chain *ch, double *q, const double *gR, const double *gp, 
         }
         e[0] = ep[0], e[1] = ep[1], e[2] = ep[2];
         pe = sqrt(ep[0] * ep[0] + ep[1] * ep[1] + ep[2] * ep[2]);
-        double f = o->mode == MODE_POSITION ? pe * pe : pe * pe + (w * ang) * (w * ang);
+        double f = pe * pe + (w * ang) * (w * ang);
         if (f < best_f) {
             best_f = f, best_pe = pe, best_ang = ang;
-            if (o->keep_best) memcpy(best_q, q, nq * sizeof(double));
+            memcpy(best_q, q, nq * sizeof(double));
         }
-        if (pe < o->tol && (o->mode == MODE_POSITION || ang < o->rot_tol)) {
+        if (pe < o->tol && ang < o->rot_tol) {
             res->converged = 1;
             it++;
             break;
@@ -371,15 +377,10 @@ static void dls(const Chain *ch, double *q, const double *gR, const double *gp, 
             dv[k] = v;
         }
         integrate(ch, q, dv);
-        clip(ch, q, o->clip_angles);
+        if (o->clip) clip(ch, q, o->clip == 2);
     }
     res->iterations = it;
-    if (o->keep_best) {
-        memcpy(q, best_q, nq * sizeof(double));
-        res->pe = best_pe, res->ang = best_ang;
-    } else {
-        res->pe = pe, res->ang = ang;
-    }
+    res->pe = pe, res->ang = ang, res->best_pe = best_pe, res->best_ang = best_ang;
 }
 
 /* ------------------------------------------------------------------------------------------------ Python API */
@@ -465,36 +466,38 @@ fail:
 
 static PyObject *py_dls(PyObject *self, PyObject *args) {
     (void)self;
-    PyObject *chain, *qo, *go;
+    PyObject *chain, *qo, *bo, *go;
     Chain ch;
     Options o;
     Outcome r;
-    Buf q = {0}, g = {0};
-    if (!PyArg_ParseTuple(args, "OOOiddddiidii:dls", &chain, &qo, &go, &o.mode, &o.w_rot, &o.damping, &o.tol,
-                          &o.rot_tol, &o.max_iter, &o.stall_window, &o.stall_ratio, &o.keep_best, &o.clip_angles) ||
+    Buf q = {0}, b = {0}, g = {0};
+    if (!PyArg_ParseTuple(args, "OOOOiddddiidi:dls", &chain, &qo, &bo, &go, &o.mode, &o.w_rot, &o.damping, &o.tol,
+                          &o.rot_tol, &o.max_iter, &o.stall_window, &o.stall_ratio, &o.clip) ||
         load_chain(chain, &ch) < 0)
         return NULL;
-    if (o.mode < 0 || o.mode > 3 || !(o.damping > 0.0)) {
-        PyErr_SetString(PyExc_ValueError, "dls: mode must be 0..3 and damping > 0");
+    if (o.mode < 0 || o.mode > 3 || !(o.damping > 0.0) || o.clip < 0 || o.clip > 2) {
+        PyErr_SetString(PyExc_ValueError, "dls: mode must be 0..3, clip 0..2 and damping > 0");
         return NULL;
     }
-    if (get_doubles(qo, &q, 1, ch.nq, "q") < 0 || get_doubles(go, &g, 0, 16, "goal") < 0) goto fail;
+    if (get_doubles(qo, &q, 1, ch.nq, "q") < 0 || get_doubles(bo, &b, 1, ch.nq, "q_best") < 0 ||
+        get_doubles(go, &g, 0, 16, "goal") < 0)
+        goto fail;
     const double *gv = (const double *)g.view.buf; /* a 4x4 pose, row-major */
     double gR[9], gp[3];
     for (int i = 0; i < 3; i++) {
         for (int j = 0; j < 3; j++) gR[3 * i + j] = gv[4 * i + j];
         gp[i] = gv[4 * i + 3];
     }
-    dls(&ch, (double *)q.view.buf, gR, gp, &o, &r);
-    release(&q), release(&g);
-    return Py_BuildValue("iddi", r.iterations, r.pe, r.ang, r.converged);
+    dls(&ch, (double *)q.view.buf, (double *)b.view.buf, gR, gp, &o, &r);
+    release(&q), release(&b), release(&g);
+    return Py_BuildValue("iddidd", r.iterations, r.pe, r.ang, r.converged, r.best_pe, r.best_ang);
 fail:
-    release(&q), release(&g);
+    release(&q), release(&b), release(&g);
     return NULL;
 }
 
 /* near(chain, q, layout, fixed, npairs) -> the sorted indices of the collision pairs whose boxes come within
- * `reach` of each other at q: robot.PairScreen.candidates computed here (broadphase.py packs its tables).
+ * `reach` of each other at q: collisions.PairScreen.candidates computed here (broadphase.py packs its tables).
  * layout: nrows, then per row its joint id, its box's centre (3) and half extents (3) in the joint's frame; then
  *   the table's cells (rows x (fixed geometries + rows)): start, end into `order`; then `order` (pair indices).
  * fixed: nfixed, reach, then the fixed geometries' world boxes lo (3), hi (3) each, then the pairs of fixed
@@ -584,15 +587,16 @@ static PyMethodDef methods[] = {
      "jacobian(chain, q, out): the tool frame's 6 x nv Jacobian at q (world-aligned at the tool; linear rows "
      "first), into out (row-major float64)."},
     {"dls", py_dls, METH_VARARGS,
-     "dls(chain, q, goal, mode, w_rot, damping, tol, rot_tol, max_iter, stall_window, stall_ratio, keep_best, "
-     "clip_angles) -> (iterations, position error, rotation error, converged): damped least squares from q "
-     "(overwritten with the answer) to goal (a 4x4 pose, row-major float64)."},
+     "dls(chain, q, q_best, goal, mode, w_rot, damping, tol, rot_tol, max_iter, stall_window, stall_ratio, clip) "
+     "-> (iterations, position error, rotation error, converged, best position error, best rotation error): damped "
+     "least squares from q (overwritten with the last configuration; q_best with the best) to goal (a 4x4 pose, "
+     "row-major float64)."},
     {"near", py_near, METH_VARARGS,
      "near(chain, q, layout, fixed, npairs) -> the sorted indices of the collision pairs whose boxes meet at q "
-     "(robot.PairScreen.candidates; broadphase.py packs the tables)."},
+     "(collisions.PairScreen.candidates; broadphase.py packs the tables)."},
     {NULL, NULL, 0, NULL}};
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_ik", "Compiled kinematics for affpddl.semattach.kernel.",
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_ik", "Compiled kinematics for affpddl.semattach.kinematics.dls.",
                                     -1, methods, NULL, NULL, NULL, NULL};
 
 PyMODINIT_FUNC PyInit__ik(void) { return PyModule_Create(&module); }

@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from .collisions import PairScreen, SharedCollisions
-from .dls import dls
+from .dls import Memo
 from .frames import rx, se3
 
 if TYPE_CHECKING:
@@ -60,10 +60,7 @@ class Solver:
         self.fid = robot.ee_frame
         self.stats = stats if stats is not None else Stats()
         joints = [m.joints[j] for j in range(1, m.njoints)]
-        self.bidx = np.array([j.idx_q for j in joints if j.nq == 1], dtype=int)
-        self.blo = m.lowerPositionLimit[self.bidx].copy()
-        self.bhi = m.upperPositionLimit[self.bidx].copy()
-        self._bounds = (self.bidx, self.blo, self.bhi)  # the bounded joints clipped to their limits (dls)
+        self.memo = Memo()  # no run of dls twice (the model, data and frame are this solver's)
         self.rng = np.random.default_rng(seed)
         self.w_rot, self.damping = w_rot, damping
         # rolling the gripper about its x: the last joint, when it is a continuous joint about the ee's x
@@ -120,11 +117,12 @@ class Solver:
     def solve(self, goal: pin.SE3, q: np.ndarray, mode: str = "axis", iters: int = 300, tol: float = 1e-4,
               rot_tol: float = 1e-3) -> tuple[np.ndarray, float, float]:
         """(q, position error, rotation error) of the best configuration reached from q: `dls` with this solver's
-        rotation weight and damping, the bounded joints clipped to their limits, stopped by a stall."""
+        rotation weight and damping, the bounded joints clipped to their limits, stopped by a stall; a run asked
+        again answered from the memo."""
         st = self.stats
         st.ik_runs += 1
-        r = dls(self.m, self.d, self.fid, q, goal.translation, goal.rotation, mode=mode, w_rot=self.w_rot,
-                damping=self.damping, iters=iters, tol=tol, rot_tol=rot_tol, stall=True, bounds=self._bounds)
+        r = self.memo.dls(self.m, self.d, self.fid, q, goal.translation, goal.rotation, mode=mode, w_rot=self.w_rot,
+                          damping=self.damping, iters=iters, tol=tol, rot_tol=rot_tol, stall=True, limits="entries")
         st.iterations += r.iterations
         return r.q_best, r.pe_best, r.ang_best
 

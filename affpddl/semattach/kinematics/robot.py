@@ -123,7 +123,6 @@ class RobotModel:
                                for j, b in zip(joints, self._bounded)])
         self._bounded_v = np.array(self._bounded)  # per velocity index: the joints with one q entry
         self._bounded_q = np.array([j.idx_q for j in joints if j.nq == 1], dtype=int)
-        self._lo_b, self._hi_b = self.lower[self._bounded_v], self.upper[self._bounded_v]
         self._neutral = self.neutral()
         self._reach_centre, self._reach = self._reach_sphere()
         if self_collision:
@@ -222,10 +221,13 @@ class RobotModel:
 
     def ik(self, target: np.ndarray, q0: np.ndarray | None = None, *, position_only: bool = False,
            tol: float = 1e-4, rot_tol: float = 1e-3, max_iter: int = 100, starts: int = 10, seed: int = 0,
-           damping: float = 1e-2, collision_free: bool = False, frame: str | None = None) -> IKResult:
+           damping: float = 1e-2, collision_free: bool = False, frame: str | None = None,
+           stall: bool = True) -> IKResult:
         """Damped-least-squares IK to a 4x4 target, joint limits enforced; q0 first, then seeded random starts.
 
         The target is screened first: a position outside the arm's reach sphere is rejected without iterating.
+        A start that stagnates is given up (dls's stall exit) unless `stall` is False (a caller that expects slow
+        convergence, e.g. near a singularity, and gives it a longer budget).
         """
         target = np.asarray(target, dtype=float)
         if not self.can_possibly_reach(target[:3, 3]):
@@ -239,7 +241,7 @@ class RobotModel:
             q = (self._neutral.copy() if q0 is None else np.asarray(q0, dtype=float)) if start == 0 \
                 else self.random_configuration(rng)
             r = dls(self.model, self.data, fid, q, goal.translation, goal.rotation, mode=mode, damping=damping,
-                    iters=max_iter, tol=tol, rot_tol=rot_tol, clamp=self._clamp, jacobian="frame")
+                    iters=max_iter, tol=tol, rot_tol=rot_tol, stall=stall, limits="angles", jacobian="frame")
             total += r.iterations
             if r.converged:
                 if not (collision_free and self.in_collision(r.q)):
@@ -247,16 +249,6 @@ class RobotModel:
                 reason = "in collision"
             best_err = min(best_err, r.pe)
         return IKResult(None, best_err, total, starts, reason)
-
-    def _clamp(self, q: np.ndarray) -> np.ndarray:
-        """q with its bounded joints clipped to their limits (through the joint angles, when one is outside)."""
-        bounded, lo_b, hi_b = self._bounded_v, self._lo_b, self._hi_b
-        qb = q[self._bounded_q]  # the bounded joints' values are their angles (to_angles is q - 0 for them)
-        if (qb < lo_b).any() or (qb > hi_b).any():
-            a = self.to_angles(q)
-            a[bounded] = np.clip(a[bounded], lo_b, hi_b)
-            q = self.from_angles(a)
-        return q
 
     # collisions ------------------------------------------------------------------------------------------------
     @property
