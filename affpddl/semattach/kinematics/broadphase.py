@@ -1,12 +1,12 @@
-"""Which collision pairs of the arm can be in collision at q: robot.PairScreen's answer, compiled.
+"""Which collision pairs of the arm can be in collision at q: collisions.PairScreen's answer, compiled.
 
 `candidates(screen, model, frame_id, q, gdata, fixed_key, data)` answers what `screen.candidates(gdata,
 fixed_key, data)` answers (the indices, in order, of the pairs whose world axis-aligned boxes come within the
-screen's reach of each other), the joints' boxes computed by the compiled kinematics (kernel's chain of the model,
+screen's reach of each other), the joints' boxes computed by the compiled kinematics (the model's packed chain,
 FK from q) instead of from Pinocchio's data: a few microseconds where numpy takes ~100.  The fixed geometries'
 boxes are the screen's own (recomputed by `PairScreen.refresh` when fixed_key changes).  Checking only these pairs,
 in order, answers a collision query as checking every pair does (PairScreen's docstring says why), so a caller may
-use it at any number of pairs.  Without the compiled path (kernel.native() false, or a model the chain cannot
+use it at any number of pairs.  Without the compiled path (dls.native() false, or a model the chain cannot
 hold) it is the screen's Python answer, which needs Pinocchio's placements of `data` updated at q.
 """
 
@@ -16,14 +16,15 @@ import weakref
 
 import numpy as np
 
-from affpddl.semattach import kernel
+from .chain import _ik, chain
+from .dls import native
 
 __all__ = ["available", "candidates"]
 
 
 def available(model, frame_id: int) -> bool:
     """Whether `candidates` runs compiled for this model (a cheap broadphase at any number of pairs)."""
-    return kernel.native() and kernel.chain(model, frame_id).packed is not None
+    return native() and chain(model, frame_id).packed is not None
 
 
 class _Tables:
@@ -61,7 +62,5 @@ def candidates(screen, model, frame_id: int, q: np.ndarray, gdata, fixed_key, da
         tables = _TABLES[screen] = _Tables(screen)
     if screen.refresh(gdata, fixed_key) or tables.fixed is None:
         tables.pack_fixed(screen)
-    from affpddl.semattach import _ik
-
-    return _ik.near(kernel.chain(model, frame_id).packed, np.ascontiguousarray(q, dtype=float), tables.layout,
+    return _ik.near(chain(model, frame_id).packed, np.ascontiguousarray(q, dtype=float), tables.layout,
                     tables.fixed, tables.npairs)

@@ -86,8 +86,9 @@ class PairScreen:
         h = np.einsum("kij,kj->ki", np.abs(R), half)
         return c - h, c + h
 
-    def candidates(self, gdata, fixed_key=None, data=None) -> list[int]:
-        """The indices of the pairs that can be in collision, in order."""
+    def refresh(self, gdata, fixed_key=None) -> bool:
+        """The fixed geometries' boxes and the near static pairs, recomputed (True) unless fixed_key is the last
+        one's (not None)."""
         nf = len(self.fixed)
         if fixed_key is None or fixed_key != self.fixed_key:
             if nf:
@@ -102,6 +103,13 @@ class PairScreen:
                 r = self.reach
                 self.static_near[self.static] = np.all((lo_g[a] <= hi_g[b] + r) & (lo_g[b] <= hi_g[a] + r), axis=1)
             self.fixed_key = fixed_key
+            return True
+        return False
+
+    def candidates(self, gdata, fixed_key=None, data=None) -> list[int]:
+        """The indices of the pairs that can be in collision, in order."""
+        nf = len(self.fixed)
+        self.refresh(gdata, fixed_key)
         if self.joints:
             oMi = data.oMi
             Ms = [oMi[j] for j in self.joints]

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 import numpy as np
 import pinocchio as pin
 
+from . import broadphase
 from .collisions import PairScreen, SharedCollisions
 from .dls import Memo
 from .frames import rx, se3
@@ -143,9 +144,11 @@ class Solver:
         return out
 
     # -- collisions of the arm (excluded obstacles left out)
-    def _near(self) -> list[int]:
-        """The pairs of `pairs` that can collide at the placements just computed (robot.PairScreen)."""
-        near = self.shared.screen().candidates(self.gdata, getattr(self.robot, "placement_version", None), self.d)
+    def _near(self, q: np.ndarray) -> list[int]:
+        """The pairs of `pairs` that can collide at q, its placements just computed (PairScreen, compiled where
+        built: broadphase)."""
+        near = broadphase.candidates(self.shared.screen(), self.m, self.fid, q, self.gdata,
+                                     getattr(self.robot, "placement_version", None), self.d)
         if self.all_pairs:
             return near
         keep = self._keep
@@ -157,12 +160,12 @@ class Solver:
     def collides(self, q: np.ndarray) -> bool:
         """Whether any pair of `pairs` collides at q: pinocchio's loop over the active pairs (those of the
         excluded geometries made inactive), the same checks in the same order as one computeCollision each;
-        in a scene of many obstacles, only over those whose boxes meet (robot.PairScreen), which answers the
-        same."""
+        in a scene of many obstacles or where the broadphase is compiled, only over those whose boxes meet
+        (PairScreen), which answers the same."""
         self.stats.collisions += 1
-        if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS:
+        if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS or broadphase.available(self.m, self.fid):
             pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
-            for k in self._near():
+            for k in self._near(q):
                 if pin.computeCollision(self.geom, self.gdata, k):
                     return True
             return False
@@ -179,7 +182,8 @@ class Solver:
         self.stats.full_collisions += 1
         pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
         out = []
-        for k in (self._near() if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS else self.pairs):
+        screened = len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS or broadphase.available(self.m, self.fid)
+        for k in (self._near(q) if screened else self.pairs):
             if pin.computeCollision(self.geom, self.gdata, k):
                 cp = self.geom.collisionPairs[k]
                 out.append(f"{self.names[cp.first]}–{self.names[cp.second]}")

@@ -24,6 +24,7 @@ import pinocchio as pin
 from affpddl.diagnostics import did_you_mean
 from affpddl.model.urdf import scan_urdf
 
+from . import broadphase
 from .collisions import PairScreen, coal
 from .dls import dls
 from .urdf import URDFError, load_urdf
@@ -391,10 +392,12 @@ class RobotModel:
     def in_collision(self, q: np.ndarray, self_collision: bool = True) -> bool:
         """Whether the robot at q touches an obstacle (or itself)."""
         if self_collision or not self._self_pairs:
-            if len(self.geom.collisionPairs) < PairScreen.MIN_PAIRS:
+            if len(self.geom.collisionPairs) < PairScreen.MIN_PAIRS and not broadphase.available(self.model,
+                                                                                                self.ee_frame):
                 return bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, True))
-            self._update(q)  # many obstacles: only the pairs whose boxes meet are checked (PairScreen)
-            for k in self.pair_screen().candidates(self.gdata, self.placement_version, self.data):
+            self._update(q)  # many obstacles or compiled: only the pairs whose boxes meet are checked (PairScreen)
+            for k in broadphase.candidates(self.pair_screen(), self.model, self.ee_frame, q, self.gdata,
+                                           self.placement_version, self.data):
                 if pin.computeCollision(self.geom, self.gdata, k):
                     return True
             return False
