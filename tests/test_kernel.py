@@ -1,8 +1,8 @@
-"""The compiled kinematics (affpddl/semattach/_ik.c through kernel.py) against Pinocchio and the Python path.
+"""The compiled kinematics (kinematics/_ik.c behind kinematics.dls) against Pinocchio and the Python path.
 
 FK and Jacobian of the packed chain equal Pinocchio's on random configurations; the IK answers of both paths,
-through the code's own entry points (RobotModel.ik, augment's solver), agree on many random targets, reachable
-and not: the same verdict, the same iterations, the joints to 1e-9.  The compiled path must be built (`pip install
+through `dls` itself and the code's own entry points (RobotModel.ik, the Solver), agree on many random targets,
+reachable and not: the same verdict, the same iterations, the joints to 1e-9.  The compiled path must be built (`pip install
 -e .`, or `python setup.py build_ext --inplace` in a checkout): without it these tests fail rather than skip.
 """
 
@@ -15,14 +15,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from affpddl.semattach import augment, kernel
-from affpddl.semattach.robot import RobotModel
+from affpddl.semattach.kinematics import RobotModel, broadphase, ik
+from affpddl.semattach.kinematics import chain as kchain
+from affpddl.semattach.kinematics import dls as kdls
 
 TORSO = 0.2
 
 
 def _built() -> None:
-    assert kernel._ik is not None, ("the compiled kinematics (affpddl.semattach._ik) are not built: "
+    assert kchain._ik is not None, ("the compiled kinematics (affpddl.semattach.kinematics._ik) are not built: "
                                     "`pip install -e .` or `python setup.py build_ext --inplace`")
 
 
@@ -34,7 +35,7 @@ def fetch():
 @pytest.fixture
 def python_path():
     """A context switch: inside `with python_path():` the Python path (as AFFPDDL_NO_NATIVE=1 makes it)."""
-    return kernel.python_path
+    return kdls.python_path
 
 
 def _targets(robot: RobotModel, rng: np.random.Generator, n: int) -> list[np.ndarray]:
@@ -57,7 +58,7 @@ def test_fk_and_jacobian_equal_pinocchios(fetch):
     data = fetch.model.createData()
     frames = (fetch.ee_frame, fetch.model.getFrameId("gripper_tip_link"), fetch.model.getFrameId("wrist_flex_link"))
     for frame in frames:
-        ch = kernel.chain(fetch.model, frame)
+        ch = kchain.chain(fetch.model, frame)
         assert ch.packed is not None
         for _ in range(300):
             q = fetch.random_configuration(rng)
@@ -89,7 +90,7 @@ def test_every_joint_kind_of_a_chain_equals_pinocchio():
     model = _chain_model()
     data = model.createData()
     fid = model.getFrameId("tool")
-    ch = kernel.chain(model, fid)
+    ch = kchain.chain(model, fid)
     assert ch.packed is not None
     for _ in range(200):
         q = pin.randomConfiguration(model, np.full(model.nq, -1.5), np.full(model.nq, 1.5))
@@ -104,11 +105,11 @@ def test_a_joint_the_chain_cannot_hold_leaves_the_python_path():
     j = model.addJoint(j, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.3])), "elbow")
     model.addFrame(pin.Frame("tool", j, 0, pin.SE3(np.eye(3), np.array([0.2, 0.0, 0.0])), pin.FrameType.OP_FRAME))
     fid = model.getFrameId("tool")
-    assert kernel.chain(model, fid).packed is None
+    assert kchain.chain(model, fid).packed is None
     data = model.createData()
-    goal = pin.SE3(np.eye(3), np.array([0.1, 0.1, 0.3]))
-    ans = kernel.dls(model, data, fid, pin.neutral(model), goal, kernel.reach_options(True, 1e-4, 1e-3, 100, 1e-2))
-    assert ans.converged and ans.error < 1e-4  # answered by the Python path
+    r = kdls.dls(model, data, fid, pin.neutral(model), np.array([0.1, 0.1, 0.3]), np.eye(3), mode="position",
+                 stall=True, limits="angles")
+    assert r.converged and r.pe < 1e-4  # answered by the Python path
 
 
 def _same(a, b, what):
@@ -131,7 +132,7 @@ def test_reach_ik_answers_equal_the_python_loops(fetch, python_path):
         kw = kinds[k % len(kinds)]
         native = fetch.ik(T, **kw)
         with python_path():
-            assert not kernel.native()
+            assert not kdls.native()
             python = fetch.ik(T, **kw)
         _same(native, python, f"target {k} {kw}")
         solved += native.success
@@ -141,7 +142,7 @@ def test_reach_ik_answers_equal_the_python_loops(fetch, python_path):
 def test_augment_solver_answers_equal_the_python_loops(fetch, python_path):
     _built()
     rng = np.random.default_rng(12)
-    sv = augment._solver(fetch, seed=3)
+    sv = ik.solver(fetch, seed=3)
     targets = _targets(fetch, rng, 90)
     starts = [sv.random() for _ in range(len(targets))]
     reached = 0
@@ -164,7 +165,7 @@ def test_augment_solver_answers_equal_the_python_loops(fetch, python_path):
 
 
 def test_free_ik_answers_equal_the_python_loops(fetch, python_path):
-    """augment's collision-free IK (many solves, collision checks, rolls) in the channel scene, both paths."""
+    """The Solver's collision-free IK (many solves, collision checks, rolls) in the channel scene, both paths."""
     _built()
     robot = RobotModel.fetch(torso=TORSO)
     robot.add_box("table", (1.2, 1.2, 0.75), np.array([[1, 0, 0, 1.0], [0, 1, 0, 0], [0, 0, 1, 0.375], [0, 0, 0, 1.0]]))
@@ -172,7 +173,7 @@ def test_free_ik_answers_equal_the_python_loops(fetch, python_path):
     for k, T in enumerate(_targets(robot, rng, 30)):
         answers = []
         for python in (False, True):
-            sv = augment._solver(robot, seed=k)
+            sv = ik.solver(robot, seed=k)
             if python:
                 with python_path():
                     answers.append(sv.free_ik(T, sv.seeds(None, 1, 3), (0.0, math.pi / 2), screen=True))
@@ -185,15 +186,73 @@ def test_free_ik_answers_equal_the_python_loops(fetch, python_path):
             np.testing.assert_allclose(qa, qb, atol=1e-9, rtol=0)
 
 
-def test_the_options_are_one_definition():
-    """Both loops' rules come from kernel's option factories (one dataclass): the reach loop answers the last
-    iterate and clips angles; augment's answers the best one, clips entries and stops on stagnation."""
-    r = kernel.reach_options(False, 1e-4, 1e-3, 100, 1e-2)
-    b = kernel.best_options("axis", 300, 1e-4, 1e-3, 1e-2, 3.0)
-    assert (r.keep_best, r.clip, r.stall_window) == (False, "angles", kernel.REACH_STALL)
-    assert (b.keep_best, b.clip, b.stall_window, b.stall_ratio) == (True, "entries", 10, 0.98)
-    with pytest.raises(ValueError):
-        kernel.IKOptions(mode="spin")
+RULES = [dict(mode="pose", limits="angles", jacobian="frame", stall=True),  # RobotModel.ik's
+         dict(mode="position", limits="angles", jacobian="frame", stall=False),
+         dict(mode="axis", w_rot=3.0, limits="entries", stall=True),  # the Solver's
+         dict(mode="zaxis", w_rot=3.0, limits="entries", stall=False),
+         dict(mode="pose", w_rot=3.0, limits=None, stall=True)]
+
+
+def _agree(a, b, what):
+    assert a.converged == b.converged and a.iterations == b.iterations, what
+    tol = 1e-9 if a.converged else 1e-4  # far out of reach: a stretched arm magnifies rounding (see above)
+    np.testing.assert_allclose(a.q_best, b.q_best, atol=tol, rtol=0, err_msg=what)
+    if a.converged:
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9, rtol=0, err_msg=what)
+    assert abs(a.pe_best - b.pe_best) < 1e-6 and abs(a.ang - b.ang) < 1e-4, what
+
+
+def test_both_paths_of_dls_follow_every_rule_the_same(fetch, python_path):
+    """Every mode, limit rule, weight and stall setting: the compiled run and the Python run of `dls` itself."""
+    _built()
+    rng = np.random.default_rng(17)
+    m, d, fid = fetch.model, fetch.model.createData(), fetch.ee_frame
+    converged = 0
+    for k, T in enumerate(_targets(fetch, rng, 100)):
+        rules = RULES[k % len(RULES)]
+        if rules["limits"] is None and k % 2:  # no limits, out of reach: the joints wind without bound (chaotic)
+            continue
+        q0 = fetch.random_configuration(rng)
+        a = kdls.dls(m, d, fid, q0, T[:3, 3], T[:3, :3], iters=150, **rules)
+        with python_path():
+            b = kdls.dls(m, d, fid, q0, T[:3, 3], T[:3, :3], iters=150, **rules)
+        _agree(a, b, f"target {k} {rules}")
+        converged += a.converged
+    assert 10 <= converged <= 80
+
+
+def test_the_stall_exit_stops_a_run_that_stagnates_and_only_then(fetch, python_path):
+    """A goal far out of reach: with `stall` the run ends at a multiple of STALL_WINDOW, well before its budget,
+    the best error then within 2 % of where it was STALL_WINDOW iterations before; without, the budget is spent."""
+    _built()
+    m, d, fid = fetch.model, fetch.model.createData(), fetch.ee_frame
+    far = fetch.base[:3, 3] + np.array([3.0, 0.0, 1.0])
+    for python in (False, True):
+        with python_path(python):
+            on = kdls.dls(m, d, fid, fetch.neutral(), far, np.eye(3), iters=300, stall=True, limits="angles")
+            off = kdls.dls(m, d, fid, fetch.neutral(), far, np.eye(3), iters=300, stall=False, limits="angles")
+        assert not on.converged and not off.converged
+        assert off.iterations == 300
+        assert on.iterations < 300 and (on.iterations - 1) % kdls.STALL_WINDOW == 0, on.iterations
+        assert off.pe_best <= on.pe_best < off.pe_best * 1.05
+
+
+def test_the_memo_answers_a_run_asked_again_with_its_own_copies(fetch):
+    m, d, fid = fetch.model, fetch.model.createData(), fetch.ee_frame
+    T = fetch.fk(fetch.random_configuration(np.random.default_rng(5)))
+    memo = kdls.Memo(limit=2)
+    rules = dict(mode="axis", w_rot=3.0, stall=True, limits="entries")
+    a = memo.dls(m, d, fid, fetch.neutral(), T[:3, 3], T[:3, :3], **rules)
+    a.q_best[:] = 9.0  # the caller's copy: the memo's own is untouched
+    b = memo.dls(m, d, fid, fetch.neutral(), T[:3, 3], T[:3, :3], **rules)
+    ref = kdls.dls(m, d, fid, fetch.neutral(), T[:3, 3], T[:3, :3], **rules)
+    assert memo.hits == 1
+    np.testing.assert_array_equal(b.q_best, ref.q_best)
+    assert (b.pe_best, b.iterations, b.converged) == (ref.pe_best, ref.iterations, ref.converged)
+    memo.dls(m, d, fid, fetch.neutral(), T[:3, 3], T[:3, :3], **dict(rules, mode="pose"))  # other rules: a miss
+    assert memo.hits == 1 and len(memo.answers) == 2
+    memo.dls(m, d, fid, fetch.neutral(), T[:3, 3], T[:3, :3], **dict(rules, w_rot=1.0))  # beyond its limit
+    assert len(memo.answers) == 1
 
 
 def _cluttered(rng: np.random.Generator) -> RobotModel:
@@ -210,15 +269,13 @@ def _cluttered(rng: np.random.Generator) -> RobotModel:
 
 
 def test_the_compiled_broadphase_answers_every_collision_query_as_all_pairs_do(python_path):
-    """RobotModel.in_collision and augment's collides/colliding through broadphase.candidates (compiled at any
+    """RobotModel.in_collision and the Solver's collides/colliding through broadphase.candidates (compiled at any
     number of pairs) against Pinocchio's check of every pair, and the candidates against PairScreen's."""
     _built()
-    from affpddl.semattach import broadphase
-
     rng = np.random.default_rng(21)
     robot = _cluttered(rng)
     assert broadphase.available(robot.model, robot.ee_frame)
-    sv = augment._solver(robot, exclude=("box3", "table"), seed=0)
+    sv = ik.solver(robot, exclude=("box3", "table"), seed=0)
     collide, n = 0, 300
     for k in range(n):
         q = robot.random_configuration(rng)
@@ -244,11 +301,11 @@ def test_the_environment_variable_forces_the_python_path():
     import subprocess
     import sys
 
-    code = "from affpddl.semattach import kernel; print(kernel.native())"
+    code = "from affpddl.semattach.kinematics import dls; print(dls.native())"
     env = dict(os.environ)
     out = {}
     for value in ("1", "0", ""):
-        env[kernel.NO_NATIVE_ENV] = value
+        env[kdls.NO_NATIVE_ENV] = value
         out[value] = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                     check=True).stdout.strip()
     assert out == {"1": "False", "0": "True", "": "True"}
