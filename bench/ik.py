@@ -4,10 +4,10 @@
 
 Rows (CPU time of this process, the ratios are the point; target: compiled vs Python per solve >= 10x):
 
-- per solve: the DLS loop itself (kernel.dls) on random targets around the built-in Fetch (torso 0.2), half
+- per solve: the DLS loop itself (kinematics.dls.dls) on random targets around the built-in Fetch (torso 0.2), half
   reachable (FK of random configurations), half random poses, from random starts: the reach loop
-  (RobotModel.ik's rules) and the Augment solver's ('pose', 'axis', 'zaxis'); and through the entry points
-  (RobotModel.ik with its seeded starts, no collisions; augment's solver).  Python: AFFPDDL_NO_NATIVE=1.
+  (RobotModel.ik's rules) and the Solver's ('pose', 'axis', 'zaxis'); and through the entry points
+  (RobotModel.ik with its seeded starts, no collisions; kinematics.ik.Solver.solve).  Python: AFFPDDL_NO_NATIVE=1.
 - the reach loop's stagnation exit on the same random targets: calls whose verdict it changes, iterations saved.
 - warm planning of each thesis scenario (problems/ on domains/tooluse.pddl; planned once first to warm the
   shape-analysis caches, then each variant with a fresh backend, the faster of two runs): before (the Python
@@ -32,8 +32,9 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from affpddl.semattach import augment, kernel  # noqa: E402
-from affpddl.semattach.robot import RobotModel  # noqa: E402
+from affpddl.semattach.kinematics import RobotModel, ik  # noqa: E402
+from affpddl.semattach.kinematics import chain as kchain  # noqa: E402
+from affpddl.semattach.kinematics import dls as kdls  # noqa: E402
 
 DOMAIN = ROOT / "domains" / "tooluse.pddl"
 GOLDEN = ROOT / "tests" / "golden" / "scenarios"
@@ -41,20 +42,20 @@ SCENARIOS = ["push-screwdriver", "push-book", "pull-skillet", "pull-umbrella", "
 
 
 def python_path(on: bool = True):
-    return kernel.python_path(on)
+    return kdls.python_path(on)
 
 
 @contextlib.contextmanager
 def before(on: bool = True):
-    """The state before issue 16's fail-fast: no stagnation exit in the reach IK, no memo of augment's solves."""
-    stall, memo = kernel.REACH_STALL, kernel.Memo.dls
+    """The state before issue 16's fail-fast: no stagnation exit in the reach IK, no memo of the Solver's runs."""
+    reach, memo = RobotModel.ik, kdls.Memo.dls
     if on:
-        kernel.REACH_STALL = 0
-        kernel.Memo.dls = lambda self, *args: kernel.dls(*args)
+        RobotModel.ik = lambda self, *a, **kw: reach(self, *a, **{**kw, "stall": False})
+        kdls.Memo.dls = lambda self, *a, **kw: kdls.dls(*a, **kw)
     try:
         yield
     finally:
-        kernel.REACH_STALL, kernel.Memo.dls = stall, memo
+        RobotModel.ik, kdls.Memo.dls = reach, memo
 
 
 def targets(robot: RobotModel, n: int, seed: int = 1):
@@ -86,14 +87,16 @@ def per_solve(n: int) -> list[tuple[str, float, float, str]]:
     data = robot.model.createData()
     fid = robot.ee_frame
     rows = []
-    reach = kernel.reach_options(False, 1e-4, 1e-3, 100, 1e-2)
+    reach = dict(mode="pose", iters=100, stall=True, limits="angles", jacobian="frame")  # RobotModel.ik's rules
     loops = [("reach loop (pose, 100 it.)", reach)] + [
-        (f"augment loop ({m})", kernel.best_options(m, 300, 1e-4, 1e-3, 1e-2, 3.0)) for m in ("pose", "axis", "zaxis")]
-    for label, opts in loops:
+        (f"Solver loop ({m})", dict(mode=m, w_rot=3.0, iters=300, stall=True, limits="entries"))
+        for m in ("pose", "axis", "zaxis")]
+    for label, rules in loops:
         def run():
             for goal, _, q0 in tg:
-                kernel.dls(robot.model, data, fid, q0, goal, opts)
-        iters = sum(kernel.dls(robot.model, data, fid, q0, goal, opts).iterations for goal, _, q0 in tg)
+                kdls.dls(robot.model, data, fid, q0, goal.translation, goal.rotation, **rules)
+        iters = sum(kdls.dls(robot.model, data, fid, q0, goal.translation, goal.rotation, **rules).iterations
+                    for goal, _, q0 in tg)
         t_native = cpu(run, 2)
         with python_path():
             t_python = cpu(run, 1)
@@ -107,17 +110,17 @@ def per_solve(n: int) -> list[tuple[str, float, float, str]]:
     with python_path():
         t_python = cpu(reach_calls, 1)
     rows.append(("RobotModel.ik (6 starts)", t_python / n, t_native / n, "the entry point, no collisions"))
-    sv = augment._solver(robot, seed=0)
+    sv = ik.solver(robot, seed=0)
 
     def solver_calls():
         for goal, _, q0 in tg:
-            sv.memo = kernel.Memo()  # every solve computed
+            sv.memo = kdls.Memo()  # every solve computed
             sv.solve(goal, q0, "axis")
 
     t_native = cpu(solver_calls, 2)
     with python_path():
         t_python = cpu(solver_calls, 1)
-    rows.append(("augment _Solver.solve (axis)", t_python / n, t_native / n, "the entry point"))
+    rows.append(("Solver.solve (axis)", t_python / n, t_native / n, "the entry point"))
     return rows
 
 
@@ -165,7 +168,7 @@ def warm_plans(names: list[str], repeat: int) -> list[tuple]:
 
 def screen_share(names: list[str]) -> str:
     """How much of the reach IK's time goes to calls that fail, and why they fail."""
-    from affpddl.semattach import robot as robot_mod
+    from affpddl.semattach.kinematics import robot as robot_mod
 
     stats = {"calls": 0, "fail": 0, "t": 0.0, "t_fail": 0.0, "collision": 0, "t_collision": 0.0}
     original = robot_mod.RobotModel.ik
@@ -202,7 +205,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer targets, three scenarios, one run of each")
     args = ap.parse_args()
-    if kernel._ik is None:
+    if kchain._ik is None:
         sys.exit("the compiled kinematics are not built: pip install -e . (or python setup.py build_ext --inplace)")
     n = 60 if args.quick else 300
     print(f"{'per solve (CPU)':32s} {'Python':>10s} {'compiled':>10s} {'ratio':>7s}  (target >= 10x)")

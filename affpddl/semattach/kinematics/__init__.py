@@ -2,9 +2,12 @@
 kinematics and the collision model of the arm, what it holds and the scene's fixed obstacles.
 
     robot       RobotModel: configurations, fk, jacobian, ik, obstacles, attach/detach, in_collision
-    dls         the damped-least-squares iteration every IK runs (one function: a compiled kernel may replace it)
+    dls         the damped-least-squares iteration every IK runs (one function; compiled where _ik.c is built,
+                the Python loop on Pinocchio otherwise), and a Memo of its runs
+    chain       the arm's joints packed for the compiled kernel (_ik.c)
     ik          Solver: seeded, collision-aware IK with free rotations, the Augment operator's and the reach checks'
     collisions  PairScreen (which collision pairs can touch), the collision data solvers share; `coal`
+    broadphase  PairScreen's candidates computed by the compiled kernel, at any number of pairs
     frames      small rigid transforms (4x4) and their Pinocchio and coal forms
     urdf        loading a URDF, URDFError
 """
