@@ -20,8 +20,9 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 import numpy as np
 import pinocchio as pin
 
+from . import broadphase
 from .collisions import PairScreen, SharedCollisions
-from .dls import dls
+from .dls import Memo
 from .frames import rx, se3
 
 if TYPE_CHECKING:
@@ -60,10 +61,7 @@ class Solver:
         self.fid = robot.ee_frame
         self.stats = stats if stats is not None else Stats()
         joints = [m.joints[j] for j in range(1, m.njoints)]
-        self.bidx = np.array([j.idx_q for j in joints if j.nq == 1], dtype=int)
-        self.blo = m.lowerPositionLimit[self.bidx].copy()
-        self.bhi = m.upperPositionLimit[self.bidx].copy()
-        self._bounds = (self.bidx, self.blo, self.bhi)  # the bounded joints clipped to their limits (dls)
+        self.memo = Memo()  # no run of dls twice (the model, data and frame are this solver's)
         self.rng = np.random.default_rng(seed)
         self.w_rot, self.damping = w_rot, damping
         # rolling the gripper about its x: the last joint, when it is a continuous joint about the ee's x
@@ -120,11 +118,12 @@ class Solver:
     def solve(self, goal: pin.SE3, q: np.ndarray, mode: str = "axis", iters: int = 300, tol: float = 1e-4,
               rot_tol: float = 1e-3) -> tuple[np.ndarray, float, float]:
         """(q, position error, rotation error) of the best configuration reached from q: `dls` with this solver's
-        rotation weight and damping, the bounded joints clipped to their limits, stopped by a stall."""
+        rotation weight and damping, the bounded joints clipped to their limits, stopped by a stall; a run asked
+        again answered from the memo."""
         st = self.stats
         st.ik_runs += 1
-        r = dls(self.m, self.d, self.fid, q, goal.translation, goal.rotation, mode=mode, w_rot=self.w_rot,
-                damping=self.damping, iters=iters, tol=tol, rot_tol=rot_tol, stall=True, bounds=self._bounds)
+        r = self.memo.dls(self.m, self.d, self.fid, q, goal.translation, goal.rotation, mode=mode, w_rot=self.w_rot,
+                          damping=self.damping, iters=iters, tol=tol, rot_tol=rot_tol, stall=True, limits="entries")
         st.iterations += r.iterations
         return r.q_best, r.pe_best, r.ang_best
 
@@ -145,9 +144,11 @@ class Solver:
         return out
 
     # -- collisions of the arm (excluded obstacles left out)
-    def _near(self) -> list[int]:
-        """The pairs of `pairs` that can collide at the placements just computed (robot.PairScreen)."""
-        near = self.shared.screen().candidates(self.gdata, getattr(self.robot, "placement_version", None), self.d)
+    def _near(self, q: np.ndarray) -> list[int]:
+        """The pairs of `pairs` that can collide at q, its placements just computed (PairScreen, compiled where
+        built: broadphase)."""
+        near = broadphase.candidates(self.shared.screen(), self.m, self.fid, q, self.gdata,
+                                     getattr(self.robot, "placement_version", None), self.d)
         if self.all_pairs:
             return near
         keep = self._keep
@@ -159,12 +160,12 @@ class Solver:
     def collides(self, q: np.ndarray) -> bool:
         """Whether any pair of `pairs` collides at q: pinocchio's loop over the active pairs (those of the
         excluded geometries made inactive), the same checks in the same order as one computeCollision each;
-        in a scene of many obstacles, only over those whose boxes meet (robot.PairScreen), which answers the
-        same."""
+        in a scene of many obstacles or where the broadphase is compiled, only over those whose boxes meet
+        (PairScreen), which answers the same."""
         self.stats.collisions += 1
-        if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS:
+        if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS or broadphase.available(self.m, self.fid):
             pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
-            for k in self._near():
+            for k in self._near(q):
                 if pin.computeCollision(self.geom, self.gdata, k):
                     return True
             return False
@@ -181,7 +182,8 @@ class Solver:
         self.stats.full_collisions += 1
         pin.updateGeometryPlacements(self.m, self.d, self.geom, self.gdata, q)
         out = []
-        for k in (self._near() if len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS else self.pairs):
+        screened = len(self.shared.pair_ids) >= PairScreen.MIN_PAIRS or broadphase.available(self.m, self.fid)
+        for k in (self._near(q) if screened else self.pairs):
             if pin.computeCollision(self.geom, self.gdata, k):
                 cp = self.geom.collisionPairs[k]
                 out.append(f"{self.names[cp.first]}–{self.names[cp.second]}")
