@@ -405,8 +405,9 @@ def test_tree_svg_is_well_formed_and_byte_stable(tmp_path):
 
 
 def test_a_planned_tree_fits_a_screen_and_collapses_into_its_ppas(tmp_path):
-    """pull-then-push's tree (three PPAs, 23 leaves) was 6644 x 741 px; stacked it fits 2100 px, and each PPA
-    collapsed into one box (its postconditions, its action) it fits a 1920 x 1080 screen."""
+    """pull-then-push's tree (three PPAs, 23 leaves) was 6644 x 741 px; stacked it fits 2400 px (2298 since the
+    brought-down push runs under a fallback of its own, with no spurious halt), and each PPA collapsed into one
+    box (its postconditions, its action) it fits a 1920 x 1080 screen."""
     from affpddl.planner.expansion import Expander
     from affpddl.semattach.interface import backend_for
 
@@ -414,7 +415,7 @@ def test_a_planned_tree_fits_a_screen_and_collapses_into_its_ppas(tmp_path):
     task = load(domain, problem)
     result = Expander(task.domain, task.problem, backend_for(task.domain, task.problem, domain, problem, False)).solve()
     full = tree_png(result.tree, tmp_path / "full.png")
-    assert full.size[0] <= 2100 and full.size[1] <= 1080, full.size
+    assert full.size[0] <= 2400 and full.size[1] <= 1080, full.size
     collapsed = tree_png(result.tree, tmp_path / "collapsed.png", collapse=True)
     assert collapsed.size[0] <= 1920 and collapsed.size[1] <= 1080, collapsed.size
     svg = ET.fromstring(tree_svg(result.tree, collapse=True).encode("utf-8"))

@@ -230,6 +230,7 @@ LEGEND = (
     ("control", "→", "reactive sequence: every child from the first at each tick"),
     ("control", "→*", "sequence with memory: resumes at the running child"),
     ("control", "?", "reactive fallback: the first child that succeeds"),
+    ("control", "?*", "fallback with memory: a running child is not re-checked"),
     ("decorator", "¬", "inverter;  ↻ n: retry up to n attempts"),
     ("condition", "", "condition (checked)"),
     ("action", "", "action (run)"),
