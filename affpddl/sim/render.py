@@ -20,7 +20,8 @@ from typing import Sequence, Union
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from affpddl.sim.world import SimWorld, pb, pose_matrix, quiet
+from affpddl.sim.physics import pb, pose_matrix, quiet
+from affpddl.sim.world import SimWorld
 
 Colour = Union[str, Sequence[float], Sequence[int]]
 
