@@ -2,7 +2,8 @@
 
 Physics.  Gravity -9.81 m/s² along -z, a fixed time step of 1/240 s (`TIME_STEP`), and the same lateral friction
 coefficient on every shape, `DEFAULT_FRICTION` = 0.5 (the value of notes/scenes.md; PyBullet's own default is also
-0.5, but it is set explicitly here so the number is ours), no restitution, no rolling friction.
+0.5, but it is set explicitly here so the number is ours), no restitution, and rolling friction only on the
+scene's bodies (`affpddl.sim.bodies.ROLLING_FRICTION`).
 
 Poses.  affpddl writes a pose as a 4x4 homogeneous matrix, or a position and a unit quaternion (w x y z);
 PyBullet takes a position and a quaternion (x y z w): `to_pb` and `from_pb` convert.  URDF origins are

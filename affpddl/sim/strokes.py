@@ -1,0 +1,188 @@
+"""The executor's stroke leaves: a push or a pull of a body to a target, with a tool or the bare hand.
+
+A stroke engages the body with the end effector's contact and moves the contact along the motion until the body
+is at the target.  The strokes tried, in order: the one the planner checked (its end, begun where the body is
+now), the engage it checked, the end effector's other engage frames on the body for the same motion, then those
+frames turned about the vertical by YAWS (the shaft swung aside), up to STROKES; each must be collision-free in the
+model with a held tool also clear of the robot's own links, and its engage pose approachable.  The engage gap is
+closed before the body moves and a region entered OVERSHOOT beyond its centre (or up to SHORTER short of it
+where the arm's reach ends); a stroke that leaves the body short is followed by another from where it is then, up
+to STROKE_TRIES.  After a stroke the contact is taken off the body (a push backs off, a hook is lifted).
+
+`Stroking` is a mixin of `Executor` (affpddl.sim.execute); it uses `Taking`'s moves (affpddl.sim.taking).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from affpddl.model.state import State
+from affpddl.semattach.motions import ENGAGE_GAP, Collisions
+from affpddl.semattach.contract import PUSH
+from affpddl.sim.taking import RETREAT
+
+STROKE_TRIES = 2  # strokes of one push or pull action, each from where the last left the body
+STROKES = 300  # engage frames tried beyond the planner's when its strokes cannot be carried out
+YAWS = tuple(math.radians(a) for a in (20.0, -20.0, 35.0, -35.0))  # turns of an engage frame tried after it
+OVERSHOOT = 0.01  # m pushed beyond a region's centre along the stroke
+SHORTER = (0.0, 0.02, 0.04)  # m short of a region's centre a stroke may end when the arm reaches no further
+ALIGNED = math.cos(math.radians(20.0))  # a stroke whose direction is farther than this from the body's way is not tried
+
+
+class Stroking:
+    """The push and pull leaves (module docstring)."""
+
+    def stroke(self, body: str, target: str, state: State, mode: str) -> bool:
+        """Engage the body with the end effector's contact and move the contact along the motion until the
+        body is at the target; when a stroke leaves it short (it slid along the contact, or lagged), once more
+        from where it is then, up to STROKE_TRIES strokes in all."""
+        for attempt in range(STROKE_TRIES):
+            if attempt:
+                state = self.observed(state)  # the body where the last stroke left it
+            if not self._stroke_once(body, target, state, mode):
+                return attempt > 0  # a later stroke: the first moved the body, the tree's conditions judge it
+            state = self.observed(state)
+            if self.backend.object_at_pose(body, target, state):
+                return True
+        return True
+
+    def _stroke_once(self, body: str, target: str, state: State, mode: str) -> bool:
+        """One stroke: the first (`_strokes`) whose line is collision-free in the model (the body out of the
+        way: it moves ahead of the contact; a held tool kept off the robot's own links) and whose engage pose
+        the arm can approach."""
+        start = self.sim.body_pose(body)[:3, 3]
+        goal = self.backend.target_pose(body, target, state)[:3, 3]
+        up = np.array([0.0, 0.0, 1.0])
+        here = self.q_now()
+        # the engage frames hold the contact ENGAGE_GAP off the body: it closes that gap before the body moves,
+        # so the stroke is that much longer than the body's way (else it stops short: a sampled pose allows
+        # 0.01 m); a region is entered a little beyond its centre, or, where the arm's reach ends before that,
+        # as far as it reaches while the body still ends well inside the region (SHORTER)
+        region = self.backend.world.regions.get(target)
+        tried = set()
+        for q, C, F, G, G_end, d in self._strokes(body, target, state, mode, start, goal):
+            # the engage pose in the arm's present IK branch where it has one (a joint-space path gets there far
+            # more easily than into the planner's branch); a stroke already tried is not tried again
+            self.backend.place(state)
+            near = self.robot.ik(G, here, collision_free=True)
+            if near.success and not Collisions(self.robot, here)(near.q):
+                q = near.q
+            key = (np.round(G, 4).tobytes(), np.round(self.robot.to_angles(q), 3).tobytes(), d.round(4).tobytes())
+            if key in tried:
+                continue
+            tried.add(key)
+            extras = [ENGAGE_GAP] if region is None else \
+                [ENGAGE_GAP + OVERSHOOT] + [ENGAGE_GAP - b for b in SHORTER if region.contains(goal - d * b)]
+            self.backend.place(state, ignore=(body,))
+            for extra in extras:
+                end = G.copy()  # for the planner's stroke, its checked end (G_end) and the gap closed
+                end[:3, 3] += d * max(float((goal - start) @ d) + extra, 0.0)
+                if self.sim.linear_path(self.robot, q, end, n=25, collides=Collisions(self.robot, here)) is not None:
+                    break
+            else:
+                continue
+            # approach: a push from behind the contact; a pull (a hook behind the body) from above or the side
+            side = np.array([-d[1], d[0], 0.0])
+            offsets = ([-F[:3, 0], -d + 0.5 * up, up] if mode == PUSH
+                       else [up, up - 0.5 * d, side, -side, up + side, up - side])
+            if self.approach(G, q, offsets, state):
+                break
+            if not str(self.sim.last_failure).startswith("no collision-free"):
+                return False  # it moved and failed: do not try another way from wherever it is now
+        else:
+            if not self.sim.last_failure:
+                self.sim.last_failure = "no collision-free stroke"
+            return False
+        self.backend.place(state, ignore=(body,))  # the body moves ahead of the contact
+        if not self.line(end, speed=0.06):
+            return False
+        self._retreat(d, mode)
+        self.sim.settle(0.5)
+        return True
+
+    def _retreat(self, d: np.ndarray, mode: str) -> bool:
+        """Take the contact off the body after a stroke: a push backs off along the stroke; a hook (behind
+        the body) is lifted, or first moved back off the body's far side and lifted.  Each by RETREAT, or less
+        where the arm's IK has no continuous line that far (the next motion is planned from here: the end
+        effector must be clear of the body in the model)."""
+        up = np.array([0.0, 0.0, 1.0])
+        ways = [-d] if mode == PUSH else [up, up - 0.5 * d, -d]
+        here = self.sim.gripper_pose()
+        for scale in (1.0, 0.6, 0.3):
+            for v in ways:
+                back = here.copy()
+                back[:3, 3] += RETREAT * scale * v / np.linalg.norm(v)
+                path = self.sim.linear_path(self.robot, None, back, n=25, check_model_collisions=False)
+                if path is not None:
+                    return self._glide(path, RETREAT * scale)
+        return False
+
+    def _strokes(self, body: str, target: str, state: State, mode: str, start, goal):
+        """Strokes (q, C, F, G, G_end, d) to try, in order: the one the planner checked (`_matched_stroke`),
+        the engage it checked, then the end effector's other engage frames on the body for the motion d toward
+        the target, then the same frames turned about the vertical through the contact by YAWS (a hook still
+        pulls, a flat end still pushes, with the shaft swung aside: room for a long tool beside the robot),
+        up to STROKES of them, each with a collision-free configuration in which the held tool is also clear
+        of the robot's own links (the planner's reach checks leave that pair out)."""
+        robot = self.backend.robot_name
+
+        def along(F):
+            d = F[:3, 0].copy()
+            d[2] = 0.0
+            return d / np.linalg.norm(d)
+
+        matched = self._matched_stroke(body, target, state, mode, start, goal)
+        if matched is not None:
+            yield matched + (along(matched[2]),)
+        u = np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)
+        u[2] = 0.0
+        if float(np.linalg.norm(u)) < 1e-6:
+            return
+        u /= np.linalg.norm(u)
+        sol = self.backend.reach_solution(body, robot, state, mode)
+        if sol is not None and float(along(sol[2]) @ u) >= ALIGNED:  # its motion takes the body the target's way
+            q, C, F = sol
+            yield q, C, F, F @ np.linalg.inv(C), None, along(F)
+        tool = self.backend.held_tool(robot, state)
+        self.backend.hold(tool, state, mode)
+        contacts = self.backend.end_effector_contacts(robot, state, mode)
+        frames = self.backend.engage_frames(body, state, mode, [u])
+        tried = 0
+        for yaw in (0.0,) + YAWS:
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            R = np.eye(4)
+            R[:2, :2] = [[c, -s_], [s_, c]]
+            for C in contacts:
+                for F0 in frames:
+                    F = F0.copy()
+                    F[:3, :3] = R[:3, :3] @ F0[:3, :3]  # about the vertical through the contact point
+                    G = F @ np.linalg.inv(C)
+                    if tried >= STROKES or not self.robot.can_possibly_reach(G[:3, 3]):
+                        continue
+                    tried += 1
+                    self.backend.place(state)
+                    here = self.q_now()
+                    res = self.robot.ik(G, here, collision_free=True, starts=self.backend.ik_starts)
+                    if res.success and not Collisions(self.robot, here)(res.q):
+                        yield res.q, C, F, G, None, u
+
+    def _matched_stroke(self, body: str, target: str, state: State, mode: str, start, goal):
+        """The stroke whose end the planner checked (canReachPose: the contact behind the body arrived at the
+        target), begun the same way (pitch, roll, height) where the body is now: (q, C, F, G, G_end) or None."""
+        end = self.backend.pose_solution(target, self.backend.robot_name, state, mode)
+        if end is None or self.backend.arrivals(goal, state, mode)[0][0] != body:
+            return None  # none, or not this body's arrival (one already near the target: the point itself)
+        q1, C, F1 = end
+        d = F1[:3, 0].copy()
+        d[2] = 0.0
+        d /= np.linalg.norm(d)
+        F = F1.copy()
+        F[:3, 3] -= d * float((goal - start) @ d)
+        G = F @ np.linalg.inv(C)
+        self.backend.place(state)
+        res = self.robot.ik(G, q1, collision_free=True)
+        if not res.success:
+            return None
+        return res.q, C, F, G, F1 @ np.linalg.inv(C)
