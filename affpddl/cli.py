@@ -499,7 +499,9 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
     result, backend, _, _ = _semantic(task, domain, problem, allow_code, timeout, max_expansions, explain=True)
     if fmt == "json":
         data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace),
-                "geometry": list(getattr(getattr(backend, "builtin", None), "notes", []))}
+                "geometry": list(getattr(getattr(backend, "builtin", None), "notes", [])),
+                # every tool's uses per mode: rejected (the failed check), candidate, kept, failed (the check)
+                "candidates": getattr(getattr(backend, "builtin", None), "candidate_report", list)()}
         click.echo(json.dumps(data, indent=2))
     else:
         click.echo(explain_text(result, getattr(getattr(backend, "builtin", None), "notes", [])), nl=False)

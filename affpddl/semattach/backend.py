@@ -77,6 +77,8 @@ class GeometricBackend(Strokes, ToolUse):
         # tool -> how it is really held (set by an executor once it has grasped it): tool_in_hand's answer while
         # held, so that the model stays the grasp taken when bodies move and the prototype would change
         self.pinned: dict[str, HeldTool] = {}
+        self._trial: dict[tuple, dict[str, int]] = {}  # a tool's key -> {mode: the candidate being tried}
+        self._reports: dict[tuple, object] = {}  # a tool's key -> its ranked candidates (tooluse._Ranked)
 
     def relaxed_view(self) -> "GeometricBackend":
         """The same scene answered in relaxed mode (sharing the world, the robot and the shape caches)."""
@@ -84,6 +86,7 @@ class GeometricBackend(Strokes, ToolUse):
         view.relaxed = True
         view._memo = {}
         view.notes = []
+        view._trial, view._reports = {}, {}
         return view
 
     # ------------------------------------------------------------ the state --
@@ -366,11 +369,51 @@ class GeometricBackend(Strokes, ToolUse):
 
     def reach_solution(self, body: str, robot: str, state: State, mode: str):
         """(q, contact frame in gripper_link, engage frame) for the end effector at the body, or None."""
+        return self._over_candidates(robot, state, mode, "reach to " + body,
+                                     lambda k: self._reach_one(body, robot, state, mode, k))
+
+    def _over_candidates(self, robot: str, state: State, mode: str, check: str, one):
+        """`one(k)` for the held tool's candidates (tooluse.ToolUse.candidate_order: the one kept first, then
+        in rank order), each held by its own grasp.  The answer of the first candidate that also passes every
+        check it passed before (`ToolUse.checks_of`), which is then kept for the mode; when none does, the
+        first that passes this check alone, kept with this check as the only one so far.  None: none passes."""
+        tool = self.held_tool(robot, state)
+        order = self.candidate_order(tool, state, mode)
+        if order == [None]:
+            return one(None)
+        earlier = self.checks_of(tool, state, mode)
+        failed, alone = [], None
+        for k in order:
+            with self.trying_candidate(tool, state, mode, k):
+                out = one(k)
+            if out is None:
+                failed.append((k, check))
+                continue
+            if self.relaxed:
+                return out
+            if alone is None:
+                alone = (k, out)
+            missed = None
+            for name, fn in earlier:
+                with self.trying_candidate(tool, state, mode, k):
+                    if fn(k) is None:
+                        missed = name
+                        break
+            if missed is None:
+                self.keep_candidate(tool, state, mode, k, failed, (check, one))
+                return out
+            failed.append((k, missed))
+        if alone is None:
+            return None
+        self.keep_candidate(tool, state, mode, alone[0], failed, (check, one), afresh=True)
+        return alone[1]
+
+    def _reach_one(self, body: str, robot: str, state: State, mode: str, k: int | None):
         contacts = self.end_effector_contacts(robot, state, mode)
         if not contacts:
             return None
         tool = self.held_tool(robot, state)
-        key = ("reach", body, mode, tool, self._situation(state))
+        key = ("reach", body, mode, tool, k, self._situation(state))
         if key not in self._memo:
             self.hold(tool, state, mode)
             self.place(state, ignore=(body,) if mode == GRASP else ())
@@ -419,12 +462,16 @@ class GeometricBackend(Strokes, ToolUse):
         """(q, contact, frame): the end of a stroke that brings a body to the region's centre (or a sampled
         pose): the nearest body with a free straight line there, placed there, engaged along its arrival;
         with no such body, the contact itself at the point."""
+        return self._over_candidates(robot, state, mode, "reach to " + where,
+                                     lambda k: self._pose_one(where, robot, state, mode, k))
+
+    def _pose_one(self, where: str, robot: str, state: State, mode: str, k: int | None):
         point = self.pose_point(where)
         contacts = self.end_effector_contacts(robot, state, mode)
         if point is None or not contacts or mode == GRASP:
             return None
         tool = self.held_tool(robot, state)
-        key = ("reach-pose", where, mode, tool, self._situation(state))
+        key = ("reach-pose", where, mode, tool, k, self._situation(state))
         if key in self._memo:
             return self._memo[key]
         body, direction = self.arrivals(point, state, mode)[0]

@@ -24,11 +24,16 @@ from .kinematics import RobotModel
 
 @dataclass
 class HeldTool:
-    """A tool in the gripper: how it is held and the contact regions it offers (gripper_link frame)."""
+    """A tool in the gripper: how it is held and the contact regions it offers (gripper_link frame).
+
+    `grasps[mode]` is the grasp the plan uses for the mode; `candidates[mode]` every (use, reachable grasp) of
+    the mode in rank order (each a grasps.Grasp, its `use` attached), `grasps[mode]` one of them: the reach and
+    stroke checks try them in turn and the first whose motions pass is kept (tooluse.py)."""
 
     name: str
     grasps: dict[str, object] = field(default_factory=dict)  # mode -> grasps.Grasp
     contacts: dict[str, list[np.ndarray]] = field(default_factory=dict)  # mode -> contact frames in gripper_link
+    candidates: dict[str, list] = field(default_factory=dict)  # mode -> grasps.Grasp, best first
 
 
 class Hand:

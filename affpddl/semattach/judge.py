@@ -61,6 +61,8 @@ class Verdict:
     accepted: bool
     reasons: tuple[str, ...]
     uses: list[Use]
+    # every way to hold it that failed, each "<region and hold>: <the failed check>" (also when accepted)
+    rejected: tuple[str, ...] = ()
 
     def explain(self) -> str:
         return "\n".join(self.reasons)
@@ -482,4 +484,4 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
         first = blockers[0] if blockers else "no usable region"
         reasons.insert(0, f"rejected: {first}")
         reasons.extend(blockers[1:])
-    return Verdict(accepted, tuple(reasons), uses if accepted else [])
+    return Verdict(accepted, tuple(reasons), uses if accepted else [], tuple(blockers))

@@ -6,6 +6,7 @@ reachable grasp where it lies (grasps.py): `tool_in_hand`.  `ToolUse` is mixed i
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 
@@ -102,21 +103,40 @@ class ToolUse:
 
     def tool_in_hand(self, tool: str, state: State | None) -> HeldTool | None:
         """How the tool is held for each mode (Augment): the prototype of the mode, the tool judged against it
-        from its geometry, and the first use with a reachable grasp of the tool where it lies.  None: no mode."""
-        from affpddl.semattach.judge import judge
-        from affpddl.semattach.grasps import grasp_poses, tip_frame
-
+        from its geometry, and every use with a reachable grasp of the tool where it lies, ranked
+        (`HeldTool.candidates`); `grasps[mode]` is the candidate the motion checks kept (`keep_candidate`), the
+        first before any check, or the one being tried (`trying_candidate`).  None: no mode."""
         if tool in self.pinned and state is not None and self.is_held(tool, state):
             return self.pinned[tool]
+        ranked = self._ranked(tool, state)
+        if ranked is None:
+            return None
+        from affpddl.semattach.grasps import tip_frame
+
+        trial = self._trial.get(ranked.key, {})
+        pick = {m: trial.get(m, ranked.kept.get(m, 0)) for m in ranked.candidates}
+        at = tuple(sorted(pick.items()))
+        if at not in ranked.held:
+            held = HeldTool(tool, {}, {}, {m: list(c) for m, c in ranked.candidates.items()})
+            for m, k in pick.items():
+                held.grasps[m] = ranked.candidates[m][k]
+                held.contacts[m] = [tip_frame(held.grasps[m])]
+            ranked.held[at] = held
+        return ranked.held[at]
+
+    def _ranked(self, tool: str, state: State | None) -> "_Ranked | None":
+        """The tool's candidates for each mode where it lies (memoised; None: no mode has one): for every use
+        the judge found, in its order (judge.py), the first reachable grasp of that use."""
+        from affpddl.semattach.judge import judge
+        from affpddl.semattach.grasps import grasp_poses
+
         solid = self.world.solids[tool]
         where = self.pose_of(tool, state) if state is not None else self.base_poses[tool]
         key = ("held", tool, tuple(np.round(where, 4).ravel()),
                tuple(self._proto_key(m) for m in (PUSH, PULL)))
         if key in self._memo:
             return self._memo[key]
-        held = HeldTool(tool, {}, {})
-        uses_of: dict[str, list] = {}  # mode -> the tool's usable ways for it, best first
-        needed: dict[str, float] = {}  # mode -> the added length its prototype asks for
+        ranked = _Ranked(key)
         rigid = {"true": True, "false": False}.get(str(solid.properties.get("rigidity", "")).lower())
         extent = max(oriented_extents(solid.mesh))  # memoised by the mesh's geometry
         for mode in (PUSH, PULL):
@@ -126,35 +146,126 @@ class ToolUse:
             # cheap screens before any shape analysis: not rigid, or shorter than the lever the prototype needs
             if rigid is False:
                 self._note(f"{tool} for {mode}: rejected: not rigid (given), the prototype is rigid")
+                ranked.log.append(_entry(tool, mode, None, "rejected", "not rigid (given), the prototype is rigid"))
                 continue
             if extent < proto.lever:
-                self._note(f"{tool} for {mode}: rejected: too short: {extent:.3f} m long in all, the prototype "
-                           f"needs {proto.lever:.3f} m from a grasp to the contact")
+                why = (f"too short: {extent:.3f} m long in all, the prototype needs {proto.lever:.3f} m from a "
+                       f"grasp to the contact")
+                self._note(f"{tool} for {mode}: rejected: {why}")
+                ranked.log.append(_entry(tool, mode, None, "rejected", why))
                 continue
             descriptor = self.describe(tool)
             verdict = judge(descriptor, proto, rigid=rigid, mesh=solid.mesh)
             self._note(f"{tool} for {mode}: " + "; ".join(verdict.reasons))
+            for why in verdict.rejected:
+                use, _, check = why.partition(": ")
+                ranked.log.append(_entry(tool, mode, use, "rejected", check or why))
             if not verdict.accepted:
                 continue
-            uses_of[mode], needed[mode] = list(verdict.uses), proto.needed
+            ranked.uses_of[mode], ranked.needed[mode] = list(verdict.uses), proto.needed
             self.hold(None, None)
             if state is not None:
                 self.place(state, ignore=(tool,))
+            found = []
             for use in verdict.uses:
                 grasps = grasp_poses(descriptor, solid.mesh, use, where, robot=self.robot,
-                                             exclude=tuple(f"{tool}#{k}" for k in range(len(solid.pieces))))
+                                     exclude=tuple(f"{tool}#{k}" for k in range(len(solid.pieces))))
                 grasp = next((g for g in grasps if g.reachable), None)
-                if grasp is not None:
-                    held.grasps[mode] = grasp
-                    held.contacts[mode] = [tip_frame(grasp)]
-                    self._note(f"{tool} for {mode}: grasp at {_fmt(grasp.grasp_point)} ({grasp.approach}), "
-                               f"contact {use.contact} at {_fmt(use.point)}, lever {grasp.lever:.3f} m")
-                    break
+                label = f"{use.contact} at {_fmt(use.point)}, {use.hold}"
+                if grasp is None:
+                    ranked.log.append(_entry(tool, mode, label, "rejected", "no reachable grasp where it lies"))
+                    continue
+                text = (f"grasp at {_fmt(grasp.grasp_point)} ({grasp.approach}), contact {use.contact} at "
+                        f"{_fmt(use.point)}, lever {grasp.lever:.3f} m")
+                self._note(f"{tool} for {mode}: " + (text if not found else f"candidate {len(found) + 1}: {text}"))
+                found.append(grasp)
+            if found:
+                ranked.candidates[mode] = found
             else:
                 self._note(f"{tool} for {mode}: no use has a reachable grasp where it lies")
-        self._one_hold(tool, held, uses_of, needed)
-        self._memo[key] = held if held.grasps else None
+        # one hold for every mode it serves: the shared grasp first among the other mode's candidates
+        first = HeldTool(tool, {m: c[0] for m, c in ranked.candidates.items()}, {})
+        self._one_hold(tool, first, ranked.uses_of, ranked.needed)
+        for m, g in first.grasps.items():
+            if g is not ranked.candidates[m][0]:
+                ranked.candidates[m].insert(0, g)
+        for m, found in ranked.candidates.items():
+            for k, g in enumerate(found):
+                entry = _entry(tool, m, f"{g.use.contact} at {_fmt(g.use.point)}, {g.use.hold}", "candidate", "")
+                entry.update(rank=k + 1, lever=round(float(g.lever), 4), approach=g.approach,
+                             grasp=[round(float(v), 4) for v in g.grasp_point])
+                ranked.log.append(entry)
+                ranked.entries[(m, k)] = entry
+        self._memo[key] = ranked if ranked.candidates else None
+        self._reports[key] = ranked
         return self._memo[key]
+
+    def candidate_order(self, tool: str | None, state: State | None, mode: str) -> list[int | None]:
+        """The candidates of the held tool to try for a motion check in this mode, in turn: the one kept first,
+        then the others in rank order; [None] when there is nothing to choose (no tool, a pinned hold, one
+        candidate)."""
+        if tool is None or (tool in self.pinned and state is not None and self.is_held(tool, state)):
+            return [None]
+        ranked = self._ranked(tool, state)
+        if ranked is None or len(ranked.candidates.get(mode, ())) < 2:
+            return [None]
+        k = ranked.kept.get(mode, 0)
+        return [k] + [j for j in range(len(ranked.candidates[mode])) if j != k]
+
+    def checks_of(self, tool: str, state: State | None, mode: str) -> list[tuple]:
+        """The motion checks the kept candidate passed for the mode, (name, check(k)), in the order asked."""
+        ranked = self._ranked(tool, state)
+        return list(ranked.checks.get(mode, ())) if ranked is not None else []
+
+    @contextlib.contextmanager
+    def trying_candidate(self, tool: str | None, state: State | None, mode: str, k: int | None):
+        """While inside: `tool_in_hand` holds the tool by its k-th candidate for the mode (None: as it is)."""
+        ranked = self._ranked(tool, state) if tool is not None and k is not None else None
+        if ranked is None:
+            yield None
+            return
+        before = self._trial.get(ranked.key)
+        self._trial[ranked.key] = {mode: k}
+        try:
+            yield k
+        finally:
+            if before is None:
+                self._trial.pop(ranked.key, None)
+            else:
+                self._trial[ranked.key] = before
+
+    def keep_candidate(self, tool: str, state: State | None, mode: str, k: int, failed: list, check: tuple,
+                       *, afresh: bool = False) -> None:
+        """The k-th candidate passed a motion check (`check`: (name, check(k))) and every earlier one (afresh:
+        it is the first check): the plan uses it for the mode from now on (Augment's pick, the strokes and the
+        executor read it from `tool_in_hand`).  `failed`: (j, name) of the candidates tried before it and the
+        check each failed.  Relaxed views keep nothing."""
+        if self.relaxed:
+            return
+        ranked = self._ranked(tool, state)
+        if ranked is None:
+            return
+        checks = ranked.checks.setdefault(mode, [])
+        if afresh:
+            checks.clear()
+        if check[0] not in [c[0] for c in checks]:
+            checks.append(check)
+        for j, name in failed:
+            if ranked.entries[(mode, j)]["verdict"] != "kept" or j != k:
+                ranked.entries[(mode, j)].update(verdict="failed", failed=f"the {name}")
+        before = ranked.kept.get(mode, 0)
+        ranked.entries[(mode, k)].update(verdict="kept", failed="")
+        ranked.kept[mode] = k
+        if k != before:
+            g = ranked.candidates[mode][k]
+            self._note(f"{tool} for {mode}: candidate {k + 1} kept (grasp at {_fmt(g.grasp_point)}, "
+                       f"{g.use.hold}, lever {g.lever:.3f} m): "
+                       + "; ".join(f"candidate {j + 1} failed the {name}" for j, name in failed))
+
+    def candidate_report(self) -> list[dict]:
+        """Every tool's candidates judged so far, per mode: each use with its verdict ("rejected", "candidate",
+        "kept", "failed") and the failed check ("" when none), in the order judged."""
+        return [dict(e) for r in self._reports.values() for e in r.log]
 
     def _one_hold(self, tool: str, held: HeldTool, uses_of: dict[str, list], needed: dict[str, float]) -> None:
         """Hold the tool one way for every mode where that hold serves them all: the grasp of the mode whose
@@ -188,6 +299,25 @@ class ToolUse:
     def prototypes(self) -> list:
         """The prototypes computed so far (one per stroke mode and set of targets), in the order computed."""
         return [p for k, p in self._memo.items() if isinstance(k, tuple) and k and k[0] == "proto" and p is not None]
+
+
+@dataclasses.dataclass
+class _Ranked:
+    """A tool's candidates where it lies (`ToolUse._ranked`): per mode the grasps in rank order, the one kept."""
+
+    key: tuple
+    candidates: dict[str, list] = dataclasses.field(default_factory=dict)  # mode -> grasps.Grasp, best first
+    kept: dict[str, int] = dataclasses.field(default_factory=dict)  # mode -> the candidate a motion check passed
+    uses_of: dict[str, list] = dataclasses.field(default_factory=dict)  # mode -> the judge's uses, best first
+    needed: dict[str, float] = dataclasses.field(default_factory=dict)  # mode -> the prototype's added length
+    held: dict[tuple, HeldTool] = dataclasses.field(default_factory=dict)  # ((mode, k), ...) -> the HeldTool
+    log: list[dict] = dataclasses.field(default_factory=list)  # every use judged, for explain's JSON
+    entries: dict[tuple, dict] = dataclasses.field(default_factory=dict)  # (mode, k) -> its entry in log
+    checks: dict[str, list] = dataclasses.field(default_factory=dict)  # mode -> (name, check(k)) the kept passed
+
+
+def _entry(tool: str, mode: str, use: str | None, verdict: str, failed: str) -> dict:
+    return {"tool": tool, "mode": mode, "use": use or "", "verdict": verdict, "failed": failed}
 
 
 def _fmt(p) -> str:
