@@ -42,8 +42,10 @@ def slot_problem(tmp_path: Path, opening: float) -> Path:
 
 @pytest.mark.parametrize("opening", [60, 120])
 def test_a_side_hold_that_fails_the_reach_gives_way_to_an_end_on_use(tmp_path, opening):
-    """The first-ranked candidate, a side hold from above, reaches the can but not the region beyond the slot;
-    a later end-on use of the same tool does both, and the plan, its tree and the hand all use it."""
+    """The first-ranked candidate, a side hold from above, reaches the can but, in the first state the planner
+    asks (the tool just taken, the can where it stands), not the region beyond the slot; a later end-on use
+    of the same tool does both, is kept, and the plan, its tree and the hand all use it (before, the side
+    hold stayed the only one ever tried)."""
     plan = affpddl.plan(affpddl.load(DOMAIN, slot_problem(tmp_path, opening)))
     assert [name for name, _ in plan.result.plan] == ["augment", "push"], plan.result.plan
     backend = plan.backend.builtin
