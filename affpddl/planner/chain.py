@@ -31,9 +31,9 @@ from affpddl.planner.regression import Step
 from affpddl.planner.task import GroundAction, atom_of, is_negative
 
 
-def _apply(action: GroundAction, state: set[int]) -> set[int] | None:
+def apply_action(action: GroundAction, state: set[int] | frozenset[int]) -> set[int] | None:
     """The state after `action` (its conditional effects read in the state before), None when a precondition
-    is false: what `tree.tick_order`'s action callback does."""
+    is false: the one definition `tree.tick_order`'s action callback and the chain's order both use."""
     holds = lambda lit: (atom_of(lit) in state) != is_negative(lit)  # noqa: E731
     if not all(holds(l) for l in action.precondition):
         return None
@@ -88,7 +88,7 @@ def chain_order(steps: list[Step], goal: frozenset[int], init, max_ticks: int | 
             if running != i:
                 running = i  # started: RUNNING up to the root
                 break
-            after = _apply(action, state)
+            after = apply_action(action, state)
             if after is None:  # pragma: no cover - the preconditions were just checked
                 return "FAILURE", executed
             before, running = set(state), None

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from affpddl.bt import tick
 from affpddl.bt.model import Action, Condition, Inverter, Node, Sequence, Tree, iter_nodes, leaf_ids, port_names, ppa
 from affpddl.model import model as m
+from affpddl.planner.chain import apply_action
 from affpddl.planner.regression import Step
 from affpddl.planner.task import GroundAction, GroundTask, atom_of, is_negative
 
@@ -104,15 +105,8 @@ def tick_order(plan_tree: PlanTree, task: GroundTask, max_ticks: int | None = No
         return atoms[id(leaf)] in state
 
     def action_fn(leaf: Action, state: frozenset[int]):
-        action = plan_tree.actions[(leaf.id, leaf.ports)]
-        holds = lambda lit: (atom_of(lit) in state) != is_negative(lit)  # noqa: E731
-        if not all(holds(l) for l in action.precondition):
-            return None
-        fired = [e for e in action.effects if all(holds(c) for c in e.condition)]
-        new = set(state)
-        new.difference_update(atom_of(e.literal) for e in fired if is_negative(e.literal))
-        new.update(atom_of(e.literal) for e in fired if not is_negative(e.literal))
-        return frozenset(new)
+        new = apply_action(plan_tree.actions[(leaf.id, leaf.ports)], state)
+        return None if new is None else frozenset(new)
 
     limit = max_ticks if max_ticks is not None else 4 * len(plan_tree.actions) + 8
     # No events: only the order of the actions is wanted, and a long plan's tree is deep (long paths).
