@@ -60,11 +60,25 @@ def _source(folder: Path) -> Path:
     return tree
 
 
+def _configured_from(build_dir: Path) -> Path | None:
+    """The example's source folder a CMake build folder was configured from (None when it is not configured)."""
+    try:
+        for line in (build_dir / "CMakeCache.txt").read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("CMAKE_HOME_DIRECTORY:INTERNAL="):
+                return Path(line.split("=", 1)[1]).resolve()
+    except OSError:
+        return None
+    return None
+
+
 def build(folder: Path | None = None) -> Path:
     """The `affpddl_run` executable, configured once in `folder`/build and brought up to date (CMake's
-    incremental build: only what changed is compiled again; nothing, when nothing did)."""
+    incremental build: only what changed is compiled again; nothing, when nothing did).  A folder configured from
+    another checkout's example is built anew from this one's."""
     folder = Path(folder) if folder is not None else default_folder()
     build_dir = folder / "build"
+    if _configured_from(build_dir) not in (None, EXAMPLE.resolve()):  # another checkout's example: start anew
+        shutil.rmtree(build_dir, ignore_errors=True)
     if not (build_dir / "CMakeCache.txt").is_file():
         source = _source(folder)
         subprocess.run(["cmake", "-S", str(EXAMPLE), "-B", str(build_dir), f"-DBTCPP_SOURCE_DIR={source}",
