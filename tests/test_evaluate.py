@@ -257,16 +257,20 @@ def test_ray_engine_gives_the_local_records(tmp_path):
 
 
 def _kill_first_worker_after(seconds: float, killed: list) -> threading.Thread:
+    """SIGKILL the first worker `seconds` after it is seen.  A worker is handed its first trial as it starts, and
+    spawning and importing take longer than `seconds`, so the kill lands mid-trial however fast the machine."""
     def run():
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
-            children = multiprocessing.active_children()
-            if children:
+            for child in multiprocessing.active_children():
                 time.sleep(seconds)
-                os.kill(children[0].pid, signal.SIGKILL)
-                killed.append(children[0].pid)
+                try:
+                    os.kill(child.pid, signal.SIGKILL)
+                except ProcessLookupError:  # gone already: look again
+                    continue
+                killed.append(child.pid)
                 return
-            time.sleep(0.05)
+            time.sleep(0.01)
 
     t = threading.Thread(target=run, daemon=True)
     t.start()
@@ -277,7 +281,7 @@ def test_a_killed_trial_is_recorded_and_the_run_resumes(tmp_path):
     grid = _grid(tmp_path, CHEAP)
     out = tmp_path / "out"
     killed: list = []
-    thread = _kill_first_worker_after(2.0, killed)  # mid-trial: the worker is still importing or planning
+    thread = _kill_first_worker_after(0.5, killed)  # mid-trial: the worker is still importing or planning
     evaluate(grid, out, jobs=1)
     thread.join()
     records = read_trials(out / "trials.jsonl")

@@ -87,7 +87,10 @@ class LocalEngine:
                 for i, (proc, conn) in enumerate(workers):
                     if i not in busy and queue:
                         spec = queue.pop()
-                        conn.send(spec)
+                        try:
+                            conn.send(spec)
+                        except OSError:  # the worker died before it was handed the trial: recorded below
+                            pass
                         busy[i] = (spec, time.monotonic())
                 now = time.monotonic()
                 nearest = min(start + deadline for _, start in busy.values()) - now
