@@ -240,7 +240,8 @@ kind = "pull-channel"
 
 
 def test_ray_engine_gives_the_local_records(tmp_path):
-    ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'affpddl[ray]'")
+    import ray  # in the test extra: the Ray engine is tested wherever the suite runs
+
     from affpddl.evaluate.engines import RayEngine
 
     grid = _grid(tmp_path, CHEAP)

@@ -13,20 +13,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
+from PIL import Image
 
-pytest.importorskip("pybullet")
-pytest.importorskip("PIL")
-
-from PIL import Image  # noqa: E402
-
-from affpddl.bt import model as bt  # noqa: E402
-from affpddl.frontend import load  # noqa: E402
-from affpddl.model import scene as sc  # noqa: E402
-from affpddl.semattach.kinematics import RobotModel, boxes_from_scene, pose_matrix  # noqa: E402
-from affpddl.sim.render import Box, Camera, GifRecorder, Label, Point, Segment, render_png  # noqa: E402
-from affpddl.sim.tree_svg import tree_png, tree_svg  # noqa: E402
-from affpddl.sim.world import SimWorld  # noqa: E402
-from perturbation import SEEDS, jitter  # noqa: E402
+from affpddl.bt import model as bt
+from affpddl.frontend import load
+from affpddl.model import scene as sc
+from affpddl.semattach.kinematics import RobotModel, boxes_from_scene, pose_matrix
+from affpddl.sim.render import Box, Camera, GifRecorder, Label, Point, Segment, render_png
+from affpddl.sim.tree_svg import tree_png, tree_svg
+from affpddl.sim.world import SimWorld
+from perturbation import SEEDS, jitter
 
 ROOT = Path(__file__).resolve().parents[1]
 # The gripper rolled 90° about its axis: the fingers vertical, the palm's 0.0815 m thickness across the channel.
@@ -135,7 +132,6 @@ def test_worlds_are_independent(scene):
 
 
 def test_mesh_body_and_mesh_obstacle(scene, tmp_path):
-    trimesh = pytest.importorskip("trimesh")
     # an L-hook: concave, so it is split into convex pieces (CoACD); the same mesh as a static obstacle
     a = trimesh.creation.box((0.30, 0.02, 0.02))
     a.apply_translation((0.15, 0, 0))
@@ -165,7 +161,6 @@ def test_an_open_mesh_body_is_the_planners_repaired_surface(scene, tmp_path):
     itself took minutes."""
     import time
 
-    trimesh = pytest.importorskip("trimesh")
     box = trimesh.creation.box((0.03, 0.03, 0.05))
     top = np.nonzero(box.face_normals[:, 2] > 0.9)[0]
     trimesh.Trimesh(box.vertices, np.delete(box.faces, top, axis=0), process=False).export(tmp_path / "open.stl")

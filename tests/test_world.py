@@ -10,14 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 
-trimesh = pytest.importorskip("trimesh")
-pytest.importorskip("coal")
-
-from affpddl.frontend import load  # noqa: E402
-from affpddl.model import scene as sc  # noqa: E402
-from affpddl.semattach.kinematics import pose_matrix  # noqa: E402
-from affpddl.semattach.world import CONTACT_TOL, GeometryError, World  # noqa: E402
+from affpddl.frontend import load
+from affpddl.model import scene as sc
+from affpddl.semattach.kinematics import pose_matrix
+from affpddl.semattach.world import CONTACT_TOL, GeometryError, World
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"
