@@ -240,8 +240,8 @@ kind = "pull-channel"
 
 
 def test_ray_engine_gives_the_local_records(tmp_path):
-    import ray  # in the test extra: the Ray engine is tested wherever the suite runs
-
+    # ray is in the test extra, so the suite as the README installs it runs this; without it, a stated skip
+    ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'affpddl[ray]'")
     from affpddl.evaluate.engines import RayEngine
 
     grid = _grid(tmp_path, CHEAP)
