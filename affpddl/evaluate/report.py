@@ -77,7 +77,7 @@ COLUMNS = [("cells", "cells"), ("accepted", "accepted"), ("accepted_success", "â
            ("robustness", "robustness"), ("decision_s_median", "s / decision")]
 
 
-def _table(title: str, groups: dict) -> list[str]:
+def markdown_table(title: str, groups: dict) -> list[str]:
     lines = [f"| {title} | " + " | ".join(h for _, h in COLUMNS) + " |",
              "| --- |" + " --- |" * len(COLUMNS)]
     for name, g in groups.items():
@@ -94,7 +94,7 @@ def markdown(summary: dict, grid_name: str) -> str:
            f"({a['perturbed_success']} of {a['perturbed']} perturbed starts of accepted cells succeeded).", "",
            "Columns count the cells' nominal trials; robustness counts perturbed starts of accepted cells "
            "(docs/evaluate.md).", ""]
-    out += _table("template", summary["templates"]) + [""] + _table("family", summary["families"]) + [""]
+    out += markdown_table("template", summary["templates"]) + [""] + markdown_table("family", summary["families"]) + [""]
     for title, key in (("rejection reason", "reasons"), ("simulation failure (accepted)", "failures"),
                        ("forced run outcome", "forced_failures")):
         rows = [f"| {k} | {v} |" for k, v in a[key].items()] or ["| (none) | 0 |"]
