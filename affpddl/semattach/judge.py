@@ -275,7 +275,8 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
     most `max_tilt` from the axis; for a tilted face the levers below are axial, and the need is the axial
     lever that gives the prototype's reach along the face's normal (`_more_flat_ends`):
 
-    * **end-on** (axis along the gripper's +x): the grasp point lies on the axis within `behind_max` (0.025 m) of
+    * **end-on** (axis along the gripper's +x; only when the prototype found a collision-free arm configuration
+      for it, ``proto.end_on_free``: a level hand at a table's height collides at every Δl): the grasp point lies on the axis within `behind_max` (0.025 m) of
       the rear end (the palm); the lever, grasp -> contact along the axis, must be at least ``proto.lever`` (tip
       offset + Δl); under the finger pads the section's thinnest extent must fit the opening.
     * **side** (axis along the gripper's +z, the power grasp of a stick): the grasp point anywhere on the axis
@@ -382,7 +383,11 @@ def judge(descriptor: ToolDescriptor, proto: Prototype, *, rigid: bool | None, m
                                 check_w)
         else:
             su, sb = [], []
-        if "end-on" not in holds:
+        if "end-on" not in holds or not proto.end_on_free:
+            if "end-on" in holds:  # the arm collides at every Δl with a tool held straight out of the fingers
+                blockers.append(f"{label}: end-on: no collision-free arm configuration reaches the hardest target "
+                                f"with a tool held straight out of the fingers (the prototype's end-on loops); "
+                                f"only a side hold can serve")
             uses.extend(su)
             blockers.extend(sb)
             continue

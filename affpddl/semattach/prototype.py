@@ -29,6 +29,12 @@ Measured consequences (Fetch, torso 0.2, the channel scene of tests/scenes/chann
   0.18 m). The 0.25 m screwdriver therefore cannot push into the channel held across the gripper, and a tool
   lying on the table that only a side grasp can pick must offer that lever; the furled umbrella (0.81 m to
   its crook) does, held part way along (0.53 m).
+* At table height (an object a few centimetres tall lying on the 0.75 m table: a 4 cm cube, contact at 0.77 m)
+  a level hand collides with the table at every Δl (upper arm, elbow), so the end-on loops find nothing
+  (``end_on_free`` False: judge then offers only side holds). The side hold with the wrist pitched down reaches:
+  gripper_link pointing straight down reaches x ≈ 0.82 there, the fingers clearing the table only with the
+  tool's axis 20–25 mm toward the fingertips (``side_depth``), so a contact at x = 0.95 needs a lever of
+  ≈ 0.13 m — a 0.20 m L tool held from above by its handle (tests/test_table_height.py).
 """
 
 from __future__ import annotations
@@ -130,6 +136,14 @@ class Prototype:
     # not; None: not computed, judge then uses `lever`)
     side_lever: float | None = None
     side_q: np.ndarray | None = None  # the arm configuration found for it
+    # the side hold found: how far the tool's axis sits toward the fingertips (m, in [0, side_depth]: raised off a
+    # table below a wrist pitched down) and the wrist's pitch, the gripper's x below the horizontal (rad; pi/2:
+    # top-down)
+    side_depth: float = 0.0
+    side_pitch: float | None = None
+    # an end-on hold has a collision-free arm configuration at the hardest target (Δl = needed); False: the arm
+    # collides at every Δl tried (a level hand at a table's height), so only a side hold can serve
+    end_on_free: bool = True
 
     @property
     def needed(self) -> float:
@@ -140,6 +154,11 @@ class Prototype:
     def lever(self) -> float:
         """The shortest grasp -> contact distance (along the tool axis) a tool must offer."""
         return self.tip_offset + self.needed if self.directions[0] > 0 else self.tip_offset
+
+    @property
+    def usable(self) -> bool:
+        """Some hold of a tool can serve it: the end-on loops converged, or a side hold reaches the target."""
+        return self.converged or (self.side_lever is not None and math.isfinite(self.side_lever))
 
     @property
     def side_need(self) -> float:
@@ -190,7 +209,12 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
        hardest target shifted back by L along the approach axis, its z (not its x) along that axis, rotation
        about it free — from the end-on lever up: ``side_lever``. The wrist then stands beside the tool instead
        of behind it, so the side hold needs a longer lever (Fetch, torso 0.2, at 0.84 m: gripper_link reaches
-       x ≈ 1.09 end-on but ≈ 0.79 turned so, 0.30 m less). judge asks side holds for ``side_need``.
+       x ≈ 1.09 end-on but ≈ 0.79 turned so, 0.30 m less). judge asks side holds for ``side_need``. The
+       rotations about the axis are the wrist's pitch (top-down, 70°, 45°, 25°, level; `_SIDE_ANGLES`), and the
+       tool's axis may sit up to the gripper's ``side_depth`` toward the fingertips, as a side grasp holds it
+       (a wrist pitched down at a table's height then keeps its fingers off the table): ``side_depth``,
+       ``side_pitch``. This also runs when the end-on loops found no collision-free arm (``end_on_free``
+       False, converged False): a prototype is ``usable`` when either hold can serve.
 
     Iterations are guarded by `max_iter`; a loop that does not converge leaves converged=False and a reason.
     """
@@ -383,14 +407,14 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
         reasons.append(f"width ≤ {w:.3f} m (the gripper's): nothing near the link")
 
     # ---- extension: the side hold's lever
-    side_lever, side_q = None, None
+    side_lever, side_q, side_depth, side_pitch = None, None, 0.0, None
     if side and len_ok:
-        side_lever, side_q, why = _side_reach(sv, tips[kf], t0 + dl_final, q_free if q_free is not None else q,
-                                              tol=tol, rot_tol=rot_tol, gamma=gamma, max_iter=max_iter,
-                                              max_lever=t0 + max_length, clear_step=clear_step,
-                                              clear_tol=clear_tol, starts=starts, arm_clearance=arm_clearance,
-                                              stats=stats)
-        reasons.append(why)
+        sr = _side_reach(sv, tips[kf], t0 + dl_final, q_free if q_free is not None else q, tol=tol,
+                         rot_tol=rot_tol, gamma=gamma, max_iter=max_iter, max_lever=t0 + max_length,
+                         clear_step=clear_step, clear_tol=clear_tol, starts=starts, arm_clearance=arm_clearance,
+                         stats=stats, depths=(0.0, 0.02, spec.side_depth))
+        side_lever, side_q, side_depth, side_pitch = sr.lever, sr.q, sr.depth, sr.pitch
+        reasons.append(sr.reason)
     elif side:
         side_lever = math.inf
         reasons.append("side hold: not computed (the end-on length did not converge)")
@@ -415,21 +439,46 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
     return Prototype(float(length), float(w), h0, (d_l, d_w, 0), contact, far, tuple(reasons), converged,
                      float(clear), t0, link, float(roll), q_free, tuple(float(e) for e in errors), tuple(reached),
                      spec, True, replace(stats, seconds=time.perf_counter() - t_start),
-                     None if side_lever is None else float(side_lever), side_q)
+                     None if side_lever is None else float(side_lever), side_q, float(side_depth), side_pitch,
+                     q_free is not None)
 
 
-_SIDE_ANGLES = (0.0, math.pi / 4, -math.pi / 4, math.pi / 2, -math.pi / 2, 3 * math.pi / 4, -3 * math.pi / 4, math.pi)
+# rotations of a side hold about the tool's axis (gripper z), tried in turn; for a level tool the wrist's pitch is
+# 90° - |a| (0: top-down, ±π/4: 45°, ±π/2: level beside the tool); the last four add pitches of 70° and 25°
+_SIDE_ANGLES = (0.0, math.pi / 4, -math.pi / 4, math.pi / 2, -math.pi / 2, 3 * math.pi / 4, -3 * math.pi / 4, math.pi,
+                math.radians(20.0), -math.radians(20.0), math.radians(65.0), -math.radians(65.0))
+
+
+@dataclass(frozen=True)
+class SideReach:
+    """The side hold's lever at the hardest target (`_side_reach`)."""
+
+    lever: float  # inf: no side hold reaches it
+    q: np.ndarray | None
+    reason: str
+    depth: float = 0.0  # the tool's axis this far toward the fingertips (gripper +x) from gripper_link
+    pitch: float | None = None  # the gripper's x below the horizontal (rad)
+
+
+def _pitch_of(sv: Solver, q: np.ndarray) -> float:
+    sv.stats.fk += 1
+    pin.forwardKinematics(sv.m, sv.d, q)
+    x = pin.updateFramePlacement(sv.m, sv.d, sv.fid).rotation[:, 0]
+    return float(math.asin(max(-1.0, min(1.0, -float(x[2])))))
 
 
 def _side_reach(sv: Solver, tip: np.ndarray, L0: float, q0: np.ndarray, *, tol: float, rot_tol: float,
                 gamma: float, max_iter: int, max_lever: float, clear_step: float, clear_tol: float, starts: int,
-                arm_clearance: bool, stats: Stats) -> tuple[float, np.ndarray | None, str]:
+                arm_clearance: bool, stats: Stats, depths: Sequence[float] = (0.0,)) -> SideReach:
     """The side hold's lever at the hardest target (`tip`: the engage target with x along the approach axis):
     Algorithm 1's length loop from L0 (the end-on lever) with the gripper's z along the approach axis, then its
-    arm-clearance extension over rotations about that axis. (lever or inf, configuration, reason)."""
+    arm-clearance extension over rotations about that axis (the wrist's pitch, `_SIDE_ANGLES`) and over `depths`
+    (the tool's axis that far toward the fingertips, as a side grasp may hold it: a wrist pitched down over a
+    table stands higher by as much, which keeps the fingers off the table when the contact is at the height of
+    an object lying on it). Depth 0 at every rotation is tried before any other depth."""
 
-    def goal_T(L: float, a: float = 0.0) -> np.ndarray:
-        return tip @ tx(-L) @ SIDE_HOLD @ rz(a)
+    def goal_T(L: float, a: float = 0.0, depth: float = 0.0) -> np.ndarray:
+        return tip @ tx(-L) @ SIDE_HOLD @ rz(a) @ tx(-depth)
 
     L, q, it, warm, grew, err = L0, q0, 0, False, 0, math.inf
     while True:
@@ -448,56 +497,65 @@ def _side_reach(sv: Solver, tip: np.ndarray, L0: float, q0: np.ndarray, *, tol: 
             break
         grew = grew + 1 if err > prev + 1e-6 else 0
         if it >= max_iter or L > max_lever or grew >= 5:
-            return math.inf, None, (f"side hold: the lever did not converge (L = {L:.3f} m, error {err:.4f} m): "
-                                    f"no side hold reaches the hardest target")
+            return SideReach(math.inf, None, f"side hold: the lever did not converge (L = {L:.3f} m, error "
+                                             f"{err:.4f} m): no side hold reaches the hardest target")
         L += gamma * err
         it += 1
     L_reach = L
 
     def free_at(L_: float, hint):
-        G0 = goal_T(L_)
         sv.stats.fk += 1
         pin.forwardKinematics(sv.m, sv.d, q)
         xq = pin.updateFramePlacement(sv.m, sv.d, sv.fid).rotation[:, 0]
+        G0 = goal_T(L_)
         a_q = math.atan2(float(xq @ G0[:3, 1]), float(xq @ G0[:3, 0]))  # q's own rotation about the axis first
         seeds = ([hint] if hint is not None else []) + [q] + sv.seeds(None, 0, 2)
         best, pairs = math.inf, []
-        for a in (a_q,) + _SIDE_ANGLES:
-            qf, e, pp, _ = sv.free_ik(G0 @ rz(a), seeds, (0.0,), tol, rot_tol)
-            if qf is not None:
-                return qf, 0.0, [], a
-            best, pairs = min(best, e), pairs or pp
+        for depth in depths:
+            for a in (a_q,) + _SIDE_ANGLES:
+                qf, e, pp, _ = sv.free_ik(goal_T(L_, a, depth), seeds, (0.0,), tol, rot_tol)
+                if qf is not None:
+                    return qf, 0.0, [], depth
+                best, pairs = min(best, e), pairs or pp
         return None, best, pairs, 0.0
 
-    q_free, e_ik, pairs, _ = free_at(L, None)
+    q_free, e_ik, pairs, depth = free_at(L, None)
     extra = f"{L - L0:+.2f} m on the end-on lever {L0:.2f} m" + (
         ": the wrist stands beside the tool, not behind it" if L > L0 + 1e-3 else "")
+
+    def how(qf, d) -> str:
+        p = math.degrees(_pitch_of(sv, qf))
+        return f"the wrist pitched {p:.0f}° down" + (f", the tool {d * 1000:.0f} mm toward the fingertips" if d else "")
+
     if q_free is not None:
-        return L, q_free, f"side hold (tool across the gripper): lever ≥ {L:.2f} m ({extra}; {it} iterations)"
+        return SideReach(L, q_free, f"side hold (tool across the gripper): lever ≥ {L:.2f} m ({extra}; {it} "
+                                    f"iterations; {how(q_free, depth)})", depth, _pitch_of(sv, q_free))
     if not (arm_clearance and e_ik <= tol):
         why = f"collides: {', '.join(pairs[:3])}" if e_ik <= tol else f"misses the target by {e_ik:.3f} m"
-        return math.inf, None, f"side hold: no collision-free arm configuration at lever {L:.2f} m (the arm {why})"
-    lo_, hi_, q_hi, out = L, None, None, 0
+        return SideReach(math.inf, None, f"side hold: no collision-free arm configuration at lever {L:.2f} m "
+                                         f"(the arm {why})")
+    lo_, hi_, q_hi, d_hi, out = L, None, None, 0.0, 0
     while lo_ + clear_step <= max_lever:
         cand = lo_ + clear_step
-        qc, ec, _, _ = free_at(cand, q_hi)
+        qc, ec, _, dc = free_at(cand, q_hi)
         if qc is not None:
-            hi_, q_hi = cand, qc
+            hi_, q_hi, d_hi = cand, qc, dc
             break
         out = out + 1 if ec > tol else 0
         if out >= 2:
             break
         lo_ = cand
     if hi_ is None:
-        return math.inf, None, (f"side hold: the arm collides ({', '.join(pairs[:3])}) at every lever from "
-                                f"{L:.2f} m to {lo_:.2f} m")
+        return SideReach(math.inf, None, f"side hold: the arm collides ({', '.join(pairs[:3])}) at every lever "
+                                         f"from {L:.2f} m to {lo_:.2f} m")
     while hi_ - lo_ > clear_tol:
         mid = (lo_ + hi_) / 2
-        qc, _, _, _ = free_at(mid, q_hi)
+        qc, _, _, dc = free_at(mid, q_hi)
         if qc is not None:
-            hi_, q_hi = mid, qc
+            hi_, q_hi, d_hi = mid, qc, dc
         else:
             lo_ = mid
     extra = f"{hi_ - L0:+.2f} m on the end-on lever {L0:.2f} m"
-    return hi_, q_hi, (f"side hold (tool across the gripper): lever ≥ {hi_:.2f} m ({extra}; reached at "
-                       f"{L_reach:.2f} m, raised to keep the arm clear of {', '.join(pairs[:3])})")
+    return SideReach(hi_, q_hi, (f"side hold (tool across the gripper): lever ≥ {hi_:.2f} m ({extra}; reached at "
+                                 f"{L_reach:.2f} m, raised to keep the arm clear of {', '.join(pairs[:3])}; "
+                                 f"{how(q_hi, d_hi)})"), d_hi, _pitch_of(sv, q_hi))

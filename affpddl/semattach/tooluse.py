@@ -86,7 +86,7 @@ class ToolUse:
             # the added link must clear the environment (obstacles), not the movable bodies (the thesis:
             # "the collision depth between the augmented tool and the environment")
             proto = prototype(self.robot, targets[k], contact=CONTACT[mode], exclude=self._body_pieces())
-            if best is None or (proto.converged, -proto.needed) > (best.converged, -best.needed):
+            if best is None or _proto_rank(proto) > _proto_rank(best):
                 best = proto
         self._memo[key] = best
         if best is not None:
@@ -314,6 +314,15 @@ class _Ranked:
     log: list[dict] = dataclasses.field(default_factory=list)  # every use judged, for explain's JSON
     entries: dict[tuple, dict] = dataclasses.field(default_factory=dict)  # (mode, k) -> its entry in log
     checks: dict[str, list] = dataclasses.field(default_factory=dict)  # mode -> (name, check(k)) the kept passed
+
+
+def _proto_rank(p) -> tuple:
+    """How well a prototype variant serves (larger: better): converged end-on first, the least added length
+    among those; else one a side hold can serve (a wrist pitched down at a table's height, where a level hand
+    collides at every Δl), the shortest side lever among those."""
+    if p.converged:
+        return (2, -p.needed)
+    return (1, -p.side_need) if p.usable else (0, -p.needed)
 
 
 def _entry(tool: str, mode: str, use: str | None, verdict: str, failed: str) -> dict:

@@ -21,6 +21,8 @@ Rules (measured in notes/shapes.md on labelled synthetic tools):
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -244,6 +246,12 @@ def _describe(mesh: trimesh.Trimesh, an: PartAnalysis, th: Thresholds) -> ToolDe
             if r[k] < 1e-6:
                 continue
             u = lat[k] / r[k]
+            # the reach's direction: the farthest vertices' mean direction (a box-like arm has two farthest
+            # corners, one either side of its mid-plane: either alone tilts the hook toward it); only ties within
+            # 45° of the farthest one (a disc's rim is tied all round)
+            tied = (r >= r[k] - 1e-6) & (lat @ u >= r * math.cos(math.pi / 4))
+            m = lat[tied].sum(axis=0)
+            u = m / np.linalg.norm(m) if np.linalg.norm(m) > 1e-9 else u
             shaft_surface = float(np.max(_lateral(shaft.vertices, c0, d) @ u))
             beyond = float(r[k] - shaft_surface)
             stick, ax = _stick(p, th)
