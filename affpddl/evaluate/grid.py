@@ -387,8 +387,8 @@ def _templates(ck: _Checker, items, families: dict[str, Family], placements) -> 
                          f"no family named '{f}'{did_you_mean(f, families)}", value=True)
         axes = []
         for p, d in defaults.items():
-            signed = p in ("can_y", "tool_y", "region_y")
-            axes.append((p, ck.values(t.get(p, d), path + (p,), positive=not signed) if not signed
+            signed = p in tp.SIGNED
+            axes.append((p, ck.values(t.get(p, d), path + (p,), positive=p not in tp.NON_NEGATIVE) if not signed
                          else _signed(ck, t.get(p, d), path + (p,))))
         if any(v is None for _, v in axes):
             continue
@@ -396,7 +396,8 @@ def _templates(ck: _Checker, items, families: dict[str, Family], placements) -> 
         for inst in instances:
             lay = tp.layout(kind, inst)
             if tp.can_blocked(lay) is not None:
-                at = "can_y" if inst["can_y"] and "can_y" in t else "can_offset" if kind == "push-slot" else "can_x"
+                at = ("can_y" if inst.get("can_y") and "can_y" in t else "can_offset" if kind == "push-slot" else
+                      "cube_x" if kind == "pull-table" else "can_x")
                 ck.error(path + (at,) if at in t else path,
                          f"template '{name}': the can starts inside an obstacle at "
                          f"{', '.join(f'{k}={v:g}' for k, v in inst.items())}")

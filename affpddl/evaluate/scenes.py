@@ -37,7 +37,8 @@ def perturbation(cell, k: int, lay: tp.Layout, where: tp.Placed):
     can = lay.can
     for _ in range(20):
         d = rng.uniform(-grid.jitter_position, grid.jitter_position, 2)
-        trial = tp.Layout(lay.obstacles, (lay.can[0] + d[0], lay.can[1] + d[1]), lay.regions, lay.goal, lay.tool_y)
+        trial = tp.Layout(lay.obstacles, (lay.can[0] + d[0], lay.can[1] + d[1]), lay.regions, lay.goal, lay.tool_y,
+                          lay.cube)
         if tp.can_blocked(trial) is None:
             can = trial.can
             break
@@ -94,10 +95,12 @@ def problem_text(cell, k: int = 0, mesh_ref: str | None = None) -> str:
     lines.append("  (:scene")
     lines.append("    (robot fetch :model fetch :base (0 0 0) :joints ((torso_lift_joint 0.2)))")
     lines.extend(_box(f"obs-{n}", b) for n, b in enumerate(obstacles, start=1))
-    can_pose = f"{_num(can[0])} {_num(can[1])} {_num(tp.CAN_Z)}" + (f" 0 0 {_num(can_yaw)}" if can_yaw else "")
+    can_pose = f"{_num(can[0])} {_num(can[1])} {_num(lay.body_z)}" + (f" 0 0 {_num(can_yaw)}" if can_yaw else "")
+    shape, mass = ((f"(box {_num(lay.cube)} {_num(lay.cube)} {_num(lay.cube)})", tp.CUBE_MASS) if lay.cube else
+                   (f"(cylinder {_num(tp.CAN_RADIUS)} {_num(tp.CAN_HEIGHT)})", 0.3))
     bodies = {
-        can_name: (f"    (body {can_name} :shape (cylinder {_num(tp.CAN_RADIUS)} {_num(tp.CAN_HEIGHT)}) "
-                   f":pose ({can_pose}) :mass 0.3\n          :properties ((rigidity true)))"),
+        can_name: (f"    (body {can_name} :shape {shape} "
+                   f":pose ({can_pose}) :mass {_num(mass)}\n          :properties ((rigidity true)))"),
         tool_name: (f"    (body {tool_name}\n          :shape {cell.tool.shape_text(mesh_ref)}\n"
                     f"          :pose ({_num(where.x)} {_num(where.y)} {_num(where.z)} 0 0 {_num(where.yaw)}) "
                     f":mass {_num(cell.tool.mass)} :properties ((rigidity true)))"),

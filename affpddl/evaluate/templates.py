@@ -11,6 +11,14 @@ placed by the grid's placement policy at y = `tool_y` (`place`).
 | pull-channel | pull-skillet | channel_width 0.32, wall_length 0.40, wall_x 1.05, wall_height 0.06, can_x 0.92, can_y 0, region_x 0.72, tool_y -0.40 | the can in a region nearer the robot |
 | pick-via-pull | pick-hammer | channel_width 0.09, wall_length 0.35, wall_x 0.975, wall_height 0.06, can_x 0.90, can_y 0, tool_y 0.40 | the can held |
 | pull-then-push | pull-then-push | channel_width 0.09, wall_length 0.35, wall_x 0.975, wall_height 0.06, can_x 0.90, can_y 0, region_x 0.95, region_y 0.30, tool_y -0.40 | the can in a region behind the channel's wall (a dead end) |
+| pull-table | ManiSkill3's PullCubeTool-v1 | cube 0.04, cube_x 0.90, cube_y 0.05, region_x 0.72, tool_y -0.25, spread 0.03, draw 0 | a small cube (edge `cube`, 0.1 kg) lying on the bare table top beyond the bare gripper's reach, pulled into a region nearer the robot |
+
+pull-table has no walls: the object is a cube of edge `cube` instead of the can, its centre `cube / 2` above the
+table top, and the region (0.12 m cube) at `region_x` on the cube's line toward the robot. `draw` >= 1
+randomises the layout as PullCubeTool does: the cube's x and y and the tool's y each moved by a uniform draw in
+±`spread` from a generator seeded by the draw's number (the region follows the cube's y); draw 0 keeps the
+parameters as given. The tool that suits it is an L of two boxes (PullCubeTool's: an `l-hook` with shaft 0.20,
+arm 0.075, width and thickness 0.05).
 
 Placement policies: `table` (lying on the table, its near end 0.04 m from the table's edge), `stand` (on a
 box 0.16 × 0.20 × 0.08 m whose near edge is 0.05 m behind the tool's near end: that end overhangs toward
@@ -45,9 +53,14 @@ TEMPLATES: dict[str, dict[str, float]] = {
                       "can_x": 0.90, "can_y": 0.0, "tool_y": 0.40},
     "pull-then-push": {"channel_width": 0.09, "wall_length": 0.35, "wall_x": 0.975, "wall_height": 0.06,
                        "can_x": 0.90, "can_y": 0.0, "region_x": 0.95, "region_y": 0.30, "tool_y": -0.40},
+    "pull-table": {"cube": 0.04, "cube_x": 0.90, "cube_y": 0.05, "region_x": 0.72, "tool_y": -0.25,
+                   "spread": 0.03, "draw": 0.0},
 }
 MODES = {"push-slot": ("push",), "pull-channel": ("pull",), "pick-via-pull": ("pull",),
-         "pull-then-push": ("pull", "push")}
+         "pull-then-push": ("pull", "push"), "pull-table": ("pull",)}
+SIGNED = ("can_y", "tool_y", "region_y", "cube_y")  # parameters that may be negative
+NON_NEGATIVE = ("spread", "draw")  # and those that may be 0
+CUBE_MASS = 0.1
 
 
 @dataclass(frozen=True)
@@ -78,6 +91,12 @@ class Layout:
     regions: list[Box] = field(default_factory=list)
     goal: str = "at"  # "at" (the can in the first region) or "held"
     tool_y: float = 0.0
+    cube: float = 0.0  # > 0: the object is a cube of this edge lying on the table top, not the can
+
+    @property
+    def body_z(self) -> float:
+        """The object's centre height."""
+        return TABLE_TOP + self.cube / 2 if self.cube else CAN_Z
 
 
 def layout(kind: str, p: dict[str, float]) -> Layout:
@@ -90,6 +109,15 @@ def layout(kind: str, p: dict[str, float]) -> Layout:
         walls = [Box((L, 0.01, 0.10), (bx + 0.005 + L / 2, s * (cw / 2 + 0.005), 0.80)) for s in (1, -1)]
         region = Box((0.08, 0.10, 0.12), (bx + 0.005 + L + 0.05, 0.0, CAN_Z))
         return Layout([table, *boards, *walls], (bx + p["can_offset"], p["can_y"]), [region], "at", p["tool_y"])
+    if kind == "pull-table":
+        x, y, ty = p["cube_x"], p["cube_y"], p["tool_y"]
+        if p["draw"] >= 1:
+            rng = np.random.default_rng(int(round(p["draw"])))
+            dx, dy, dt = rng.uniform(-p["spread"], p["spread"], 3)
+            x, y, ty = x + dx, y + dy, ty + dt
+        c = p["cube"]
+        region = Box((0.12, 0.12, 0.12), (p["region_x"], y, TABLE_TOP + c / 2))
+        return Layout([table], (x, y), [region], "at", ty, c)
     cw, L, wx, wh = p["channel_width"], p["wall_length"], p["wall_x"], p["wall_height"]
     walls = [Box((L, 0.01, wh), (wx, s * (cw / 2 + 0.005), TABLE_TOP + wh / 2)) for s in (1, -1)]
     can = (p["can_x"], p["can_y"])
@@ -107,7 +135,10 @@ def layout(kind: str, p: dict[str, float]) -> Layout:
 def can_blocked(lay: Layout) -> int | None:
     """The index of an obstacle the can starts inside, or None."""
     for k, box in enumerate(lay.obstacles):
-        if box.overlaps(lay.can, lay.can, TABLE_TOP, TABLE_TOP + CAN_HEIGHT, radius=CAN_RADIUS):
+        if lay.cube:  # its footprint (a square of the cube's edge, any yaw: the circle about it)
+            if box.overlaps(lay.can, lay.can, TABLE_TOP, TABLE_TOP + lay.cube, radius=lay.cube / math.sqrt(2)):
+                return k
+        elif box.overlaps(lay.can, lay.can, TABLE_TOP, TABLE_TOP + CAN_HEIGHT, radius=CAN_RADIUS):
             return k
     return None
 
