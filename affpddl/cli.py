@@ -272,10 +272,14 @@ def _write(text: str, output: str | None) -> None:
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after expanding this many subgoals (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@click.option("--alternatives", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Keep at most this many verified actions per condition in the tree, in the search's order, so "
+                   "that execution falls back to the next when one fails (1: the first only; domains with "
+                   "attachments).")
 @_command
 @_cache_option
 def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None,
-         allow_code: bool) -> None:
+         allow_code: bool, alternatives: int) -> None:
     """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
 
     Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
@@ -296,7 +300,8 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
     task = _load(domain, problem)
     parse_seconds = time.perf_counter() - start
     if task.domain.attachments:
-        plan = _planned(task, domain, problem, parse_seconds, allow_code, timeout, max_expansions)
+        plan = _planned(task, domain, problem, parse_seconds, allow_code, timeout, max_expansions,
+                        alternatives=alternatives)
         _write(_render_api(plan, fmt), output)
         if fmt == "plan" and plan.objects() and output not in (None, "-"):
             companion = str(Path(output).with_suffix(".objects.pddl"))
@@ -325,14 +330,14 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
 
 
 def _planned(task: Task, domain: str, problem: str, parse_seconds: float, allow_code: bool, timeout,
-             max_expansions, ignore_collisions: bool = False):
+             max_expansions, ignore_collisions: bool = False, alternatives: int | None = None):
     """The plan of a domain with attachments as affpddl.api gives it (`api.finish`: the tree with its ports, the
     steps, the geometry's numbers, the times), searched as `_semantic` does (the command line's deadline,
     progress and endings: no plan exit 1, a limit exit 3)."""
     from affpddl import api
 
     result, backend, expander, stats = _semantic(task, domain, problem, allow_code, timeout, max_expansions,
-                                                 ignore_collisions=ignore_collisions)
+                                                 ignore_collisions=ignore_collisions, alternatives=alternatives)
     loaded = api.Task(task.domain, task.problem, task.diagnostics, Path(domain), Path(problem), parse_seconds)
     return api.finish(loaded, result, expander, backend, dict(stats, parse_seconds=parse_seconds))
 
@@ -381,7 +386,7 @@ def _search(run, file: str, allow_none: bool = False):
 
 
 def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool, timeout, max_expansions,
-              explain: bool = False, ignore_collisions: bool = False):
+              explain: bool = False, ignore_collisions: bool = False, alternatives: int | None = None):
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result, the backend that
     answered its attachments (its notes explain the geometric decisions), the expander and the times
     (geometry_seconds, search_seconds, expansions). With `explain`, a search that finds no plan returns its
@@ -410,7 +415,7 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
                            for message, span in getattr(world, "repairs", ()))
         deadline.check("while the scene's geometry was built")
         expander = Expander(task.domain, task.problem, backend, timeout=timeout, max_expansions=max_expansions,
-                            started=started())
+                            started=started(), **({} if alternatives is None else {"alternatives": alternatives}))
         expanders.append(expander)
         _stage("planning", lambda: f"{expander.stats.expanded} expansions")
         t1 = time.perf_counter()

@@ -68,7 +68,23 @@ through behaviortreepy; see notes/btcpp.md and tests/test_bt_btcpp.py):
   started the same motion again (start, halt, start -- measured in BT.CPP with
   StatefulActionNodes, tests/test_async_leaves.py).  A robot would cancel a
   motion and send it again.
-* Alternatives (another grasp, another tool: the thesis's "retry all the
+* Alternatives the search found for the same condition (another tool,
+  another stroke), in the order it ranked them, are the chains of one
+  **Fallback with memory** after the postconditions:
+
+      ReactiveFallback(post, post_2..., Fallback(ReactiveSequence(pre..., action),
+                                                 ReactiveSequence(pre_2..., action_2), ...))
+
+  (`post_2` an alternative's postconditions where they differ from the
+  first's: the condition is done when any alternative's are).  When the first
+  chain fails -- a precondition false, its action FAILURE -- the Fallback
+  ticks the next at once; the memory keeps it on the running chain at the
+  next ticks (a ReactiveFallback would tick the failed chain again first and
+  start its action anew).  The postconditions, conditions only, are re-checked
+  at every tick as before, so a postcondition that becomes true still halts
+  the running chain and nothing else does.  Brought-down actions follow as
+  above (every alternative brings down the same ones).
+* Retries (another grasp: the thesis's "retry all the
   actions of a sequence until the final action returns a success") are
   `RetryUntilSuccessful` around that Sequence (``attempts`` > 1): a failure of
   the brought-down action restarts it from the action, whose postconditions
@@ -478,6 +494,7 @@ def ppa(
     brought_down: Seq[Node] = (),
     attempts: int = 1,
     name: str | None = None,
+    alternatives: Seq[tuple[Seq[Node], Seq[Node], Node]] = (),
 ) -> Node:
     """A Postcondition-Precondition-Action tree (PA-BT, thesis §6, Algorithm 2):
 
@@ -494,20 +511,38 @@ def ppa(
     (one brought-down action stands alone, several are a Sequence), and with
     `attempts` > 1 (alternatives) that Sequence, or the ReactiveSequence when
     nothing is brought down, is wrapped in RetryUntilSuccessful(num_attempts=
-    attempts).  The module docstring gives the reasons.  `name` names the
-    outermost node.
+    attempts).  `alternatives`, each (postconditions, preconditions, action),
+    are the next actions for the same condition in their rank: their chains
+    follow the first's in a Fallback with memory, their postconditions (where
+    not the same as an earlier one's) follow the first's.  The module
+    docstring gives the reasons.  `name` names the outermost node.
     """
-    post = list(postconditions)
-    if not post:
-        raise ValueError("a PPA needs at least one postcondition")
-    post_node = post[0] if len(post) == 1 else Sequence(post, reactive=False, name="PostConditionTree")
-    chain: Node = Sequence([*preconditions, action], reactive=True) if preconditions else action
+
+    def post_of(conditions: Seq[Node]) -> Node:
+        post = list(conditions)
+        if not post:
+            raise ValueError("a PPA needs at least one postcondition")
+        return post[0] if len(post) == 1 else Sequence(post, reactive=False, name="PostConditionTree")
+
+    def chain_of(pre: Seq[Node], act: Node) -> Node:
+        return Sequence([*pre, act], reactive=True) if pre else act
+
+    posts = [post_of(postconditions)]
+    chain: Node = chain_of(preconditions, action)
+    if alternatives:
+        chains = [chain]
+        for alt_post, alt_pre, alt_action in alternatives:
+            node = post_of(alt_post)
+            if node not in posts:
+                posts.append(node)
+            chains.append(chain_of(alt_pre, alt_action))
+        chain = Fallback(chains, reactive=False)
     if not brought_down:
         if attempts != 1:
             chain = RetryUntilSuccessful(chain, attempts)
-        return Fallback([post_node, chain], reactive=True, name=name)
+        return Fallback([*posts, chain], reactive=True, name=name)
     later = brought_down[0] if len(brought_down) == 1 else Sequence(list(brought_down), reactive=False)
-    parts = [Fallback([post_node, chain], reactive=True), Fallback([post_node, later], reactive=False)]
+    parts = [Fallback([*posts, chain], reactive=True), Fallback([*posts, later], reactive=False)]
     if attempts != 1:
         return RetryUntilSuccessful(Sequence(parts, reactive=False), attempts, name=name)
     return Sequence(parts, reactive=False, name=name)

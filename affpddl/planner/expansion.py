@@ -29,6 +29,21 @@ fails, the first failing unexpanded condition c_f is expanded:
 
 Alternatives are tried depth first in that order; a branch whose tree cannot
 tick to success backtracks to the next.  Limits: expansions and time.
+
+6. the tree keeps the alternatives the search found, so that execution falls
+   back without re-planning (`keep_alternatives`): once a tree is found, for
+   each PPA on its main line (top down) the actions ranked after its own for
+   the same condition are tried in their order, each in the found tree in
+   the PPA's place and searched on (its own failing conditions expanded;
+   all these searches together expand at most as many conditions as the
+   search that found the tree).  One is kept when
+   that search succeeds, it brings down the same actions, and the tree with
+   it ticks to success against the predicted state both as before (the same
+   plan) and with the PPA's first action failing (then running the
+   alternative: a *fallback plan*, kept for the ports' numbers).  At most
+   `max_alternatives` actions per condition (the first included; 1: none kept),
+   an alternative's own subtree gets none, and a limit reached while looking
+   ends the looking, not the plan.
 """
 
 from __future__ import annotations
@@ -87,6 +102,7 @@ class PPA:
     pre: list  # Cond | PPA
     action: Act
     brought_down: list[Act] = field(default_factory=list)
+    alternatives: list["PPA"] = field(default_factory=list)  # for the same condition, tried in order after it
 
 
 @dataclass
@@ -119,6 +135,7 @@ class ExpansionResult:
     stats: SearchStats
     reason: str = ""
     search_tree: "Root | None" = None  # the tree found, as the search holds it (Expander.run ticks it)
+    fallbacks: list[list[tuple[str, tuple[str, ...]]]] = field(default_factory=list)  # each kept alternative's plan
 
     @property
     def found(self) -> bool:
@@ -129,11 +146,21 @@ class _Failure(Exception):
     pass
 
 
+class _TrialOver(Exception):
+    """A trial of an alternative (`Expander.keep_alternatives`) used up its expansions."""
+
+
+#: The actions kept per condition by default (the first and one alternative): `affpddl plan --alternatives N`.
+DEFAULT_ALTERNATIVES = 2
+
+
 class Expander:
     def __init__(self, domain: m.Domain, problem: m.Problem, backend: Backend, *,
                  max_expansions: int | None = None, timeout: float | None = None, max_ticks: int = 400,
-                 initial: State | None = None, started: float | None = None) -> None:
-        """`timeout` (seconds) counts from `started` (a `time.monotonic()` reading), by default from now."""
+                 initial: State | None = None, started: float | None = None,
+                 alternatives: int = DEFAULT_ALTERNATIVES) -> None:
+        """`timeout` (seconds) counts from `started` (a `time.monotonic()` reading), by default from now;
+        `alternatives`: at most this many actions per condition in the tree (module docstring, 6)."""
         self.domain = domain
         self.problem = problem
         self.backend = backend
@@ -158,6 +185,12 @@ class Expander:
                                      for x in m.atoms_of(a.precondition) if x.predicate.lower() in domain.attachments}))
             for a in domain.actions}
         self._owners: dict[int, Act | None] = {}  # condition uid -> the action it is a precondition of
+        if alternatives < 1:
+            raise ValueError(f"alternatives must be at least 1, not {alternatives}")
+        self.max_alternatives = alternatives
+        # action uid -> (the condition it was inserted for, the alternatives ranked after it: (act, dependent))
+        self._later: dict[int, tuple[Cond, list[tuple[Act, list[Cond]]]]] = {}
+        self._trial_limit: int | None = None  # while an alternative is tried: the expansions it may reach
         self.condition_ids, self.action_ids = bt.leaf_ids(
             [p.name for p in domain.predicates.values()], [a.name for a in domain.actions]
         )
@@ -248,14 +281,18 @@ class Expander:
             [self.to_bt(c, nodes, node.action) for c in node.pre],
             self.to_bt(node.action, nodes),
             brought_down=[self.to_bt(a, nodes) for a in node.brought_down],
+            alternatives=[([self.to_bt(c, nodes, owner) for c in alt.post],
+                           [self.to_bt(c, nodes, alt.action) for c in alt.pre],
+                           self.to_bt(alt.action, nodes)) for alt in node.alternatives],
         )
 
-    def run(self, root: Root, engine=None, **options):
+    def run(self, root: Root, engine=None, fail: frozenset[tuple[str, tuple[str, ...]]] = frozenset(), **options):
         """Tick the tree from the initial state: (status, executed acts, evaluations, final state).
 
         `engine` has `tick.run`'s signature (by default `tick.run`; e.g.
         `btcpp.run_in_btcpp` to tick it in BT.CPP itself), `options` are passed
-        on to it; the tree has the emitted tree's shape, every leaf linked."""
+        on to it; the tree has the emitted tree's shape, every leaf linked.
+        The ground actions in `fail` ((name, args)) fail (FAILURE) wherever they run."""
         nodes: dict[str, object] = {}
         tree = bt.Tree(self.to_bt(root, nodes))
         evaluations: list[tuple[int, bool, int]] = []  # (cond uid, literal value, actions done so far)
@@ -269,6 +306,8 @@ class Expander:
 
         def action_fn(leaf, state):
             act = nodes[leaf.link]
+            if fail and (act.action.name, act.args) in fail:
+                return None
             told = self.in_context(state, act)
             if not all(self.holds(a, told) != neg for a, neg in self.preconditions(act)):
                 return None
@@ -349,8 +388,9 @@ class Expander:
             return ExpansionResult(None, [], self.trace, self.stats, reason)
         status, executed, _, _ = self.run(found)
         self.trace.append(Trace("success", note=" ".join(a.text for a in executed)))
+        fallbacks = self.keep_alternatives(found, executed)
         return ExpansionResult(self.emit(found), [(a.action.name, a.args) for a in executed], self.trace, self.stats,
-                               search_tree=found)
+                               search_tree=found, fallbacks=fallbacks)
 
     def goal_conditions(self) -> list[tuple[m.Atom, bool]]:
         out: list[tuple[m.Atom, bool]] = []
@@ -370,6 +410,8 @@ class Expander:
         return out
 
     def check_limits(self) -> None:
+        if self._trial_limit is not None and self.stats.expanded >= self._trial_limit:
+            raise _TrialOver()
         if self.max_expansions is not None and self.stats.expanded >= self.max_expansions:
             raise SearchLimit(f"the expansion limit ({self.max_expansions}) was reached", self.stats)
         if self.deadline is not None and time.monotonic() > self.deadline:
@@ -425,6 +467,100 @@ class Expander:
             state = self.apply(act, state)
         return state
 
+    # ------------------------------------------------------- alternatives --
+    def keep_alternatives(self, root: Root, executed: list[Act]) -> list[list[tuple[str, tuple[str, ...]]]]:
+        """Module docstring, 6: add to the PPAs of the found tree `root` (in place) the alternatives the search
+        verifies; the fallback plan of each one kept, in order."""
+        if self.max_alternatives <= 1:
+            return []
+        plan = [(a.action.name, a.args) for a in executed]
+        budget = max(self.stats.expanded, 1)  # all the trials together expand at most what the search did
+        fallbacks: list[list[tuple[str, tuple[str, ...]]]] = []
+        for ppa in self.main_line(root):
+            cond, later = self._later.get(ppa.action.uid, (None, []))
+            for act, dependent in later:
+                if 1 + len(ppa.alternatives) >= self.max_alternatives:
+                    break
+                before = self.stats.expanded
+                try:
+                    kept = self.try_alternative(root, ppa, cond, act, dependent, plan, budget)
+                    budget = max(budget - (self.stats.expanded - before), 0)
+                except SearchLimit:
+                    self.trace.append(Trace("alternative", condition=_literal(cond), chosen=act.text,
+                                            note="not tried: a limit was reached"))
+                    return fallbacks
+                if kept is not None:
+                    fallbacks.append(kept)
+        return fallbacks
+
+    @staticmethod
+    def main_line(root: Root) -> list[PPA]:
+        """The PPAs of the tree, top down, outside alternatives."""
+        out: list[PPA] = []
+        queue = [n for n in root.children if isinstance(n, PPA)]
+        while queue:
+            node = queue.pop(0)
+            out.append(node)
+            queue.extend(n for n in node.pre if isinstance(n, PPA))
+        return out
+
+    @staticmethod
+    def _place(root: Root, act_uid: int) -> tuple[list, int, PPA]:
+        """(the list holding the main-line PPA of the action `act_uid`, its index, the PPA)."""
+        stack: list[list] = [root.children]
+        while stack:
+            items = stack.pop()
+            for i, node in enumerate(items):
+                if isinstance(node, PPA):
+                    if node.action.uid == act_uid:
+                        return items, i, node
+                    stack.append(node.pre)
+        raise KeyError(act_uid)
+
+    def try_alternative(self, root: Root, ppa: PPA, cond: Cond, act: Act, dependent: list[Cond],
+                        plan: list, budget: int) -> list[tuple[str, tuple[str, ...]]] | None:
+        """Try `act` as an alternative of `ppa` (for `cond`): kept in `ppa.alternatives` when verified (module
+        docstring, 6), with its fallback plan returned; else None.  One "alternative" step in the trace."""
+        mark = len(self.trace)
+        trial = copy.deepcopy(root)
+        for node in self.main_line(trial):
+            node.alternatives = []  # the search walks main lines only
+        items, i, _ = self._place(trial, ppa.action.uid)
+        items[i] = Cond(cond.atom, cond.negated, cond.uid, cond.link)
+        self._trial_limit = self.stats.expanded + budget
+        try:
+            found = self.search(self.insert(trial, cond, i, None, act, dependent, Trace("expand")), depth=0)
+        except _TrialOver:
+            found = None
+        finally:
+            self._trial_limit = None
+            del self.trace[mark:]
+
+        def verdict(note: str) -> None:
+            self.trace.append(Trace("alternative", condition=_literal(cond), chosen=act.text, note=note))
+
+        if found is None:
+            verdict(f"not kept: no tree with it reaches the goal (within {budget} expansions)")
+            return None
+        alt = self._place(found, act.uid)[2]
+        if [(a.action.name, a.args) for a in alt.brought_down] != [(a.action.name, a.args) for a in ppa.brought_down]:
+            verdict("not kept: it brings down other actions than " + ppa.action.text)
+            return None
+        ppa.alternatives.append(alt)
+        status, executed, _, _ = self.run(root)
+        if status != "SUCCESS" or [(a.action.name, a.args) for a in executed] != plan:
+            ppa.alternatives.pop()
+            verdict("not kept: with it the tree would not run the plan found")
+            return None
+        # the first action fails wherever it would run: an alternative that runs it again is none
+        status, executed, _, _ = self.run(root, fail=frozenset({(ppa.action.action.name, ppa.action.args)}))
+        if status != "SUCCESS":
+            ppa.alternatives.pop()
+            verdict(f"not kept: when {ppa.action.text} fails, the tree does not reach the goal through it")
+            return None
+        verdict(f"kept after {ppa.action.text}: when that fails, the tree runs {' '.join(a.text for a in executed)}")
+        return [(a.action.name, a.args) for a in executed]
+
     # ---------------------------------------------------------- expansion --
     def expand(self, root: Root, cond: Cond, items: list, index: int, owner: PPA | None, state: State,
                above: set[tuple[m.Atom, str]] = frozenset()):
@@ -479,7 +615,9 @@ class Expander:
             step.relevant.append(f"{act.text}: {rel.why}")
             accepted.append((len(unmet), len(accepted), act, dependent))
         # Alternatives whose own preconditions already hold first; then the order of relevance.
-        for _, _, act, dependent in sorted(accepted, key=lambda a: (a[0], a[1])):
+        ranked = [(act, dependent) for _, _, act, dependent in sorted(accepted, key=lambda a: (a[0], a[1]))]
+        for j, (act, dependent) in enumerate(ranked):
+            self._later[act.uid] = (cond, ranked[j + 1:])
             yield self.insert(root, cond, index, owner, act, dependent, step)
         self.trace.append(Trace("exhausted", condition=_literal(cond), unchangeable=step.unchangeable,
                                 rejected=step.rejected, changeable=step.changeable))
@@ -623,6 +761,7 @@ class Expander:
                 linked.update(c.link for c in node.post if c.link is not None)
                 linked.update(a.link for a in node.brought_down if a.link is not None)
                 stack.extend(node.pre)
+                stack.extend(node.alternatives)
 
         numbers: dict[int, int] = {}  # links are numbered 1, 2, ... in the order they are written
 
@@ -643,8 +782,13 @@ class Expander:
                     return bt.Inverter(leaf) if node.negated else leaf
                 ports = tuple(zip(bt.port_names([p.name for p in node.action.params]), node.args))
                 return bt.Action(self.action_ids[node.action.name], ports, link)
-            return bt.ppa([conv(c) for c in node.post], [conv(c) for c in node.pre], conv(node.action),
-                          brought_down=[conv(a) for a in node.brought_down])
+            # converted in the order they are written, so that links are numbered so
+            post = [conv(c) for c in node.post]
+            alt_posts = [[conv(c) for c in alt.post] for alt in node.alternatives]
+            pre, action = [conv(c) for c in node.pre], conv(node.action)
+            alt_chains = [([conv(c) for c in alt.pre], conv(alt.action)) for alt in node.alternatives]
+            return bt.ppa(post, pre, action, brought_down=[conv(a) for a in node.brought_down],
+                          alternatives=[(p, c, a) for p, (c, a) in zip(alt_posts, alt_chains)])
 
         return bt.Tree(conv(root))
 

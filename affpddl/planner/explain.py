@@ -40,6 +40,8 @@ def explain_text(result: ExpansionResult, notes: list[str] = ()) -> str:
             lines.append(f"   Backtracking: {step.note}.")
         elif step.kind == "success":
             lines.append(f"The tree succeeds against the predicted state: {step.note}.")
+        elif step.kind == "alternative":
+            lines.append(f"   Alternative for {step.condition}: {step.chosen}, {step.note}.")
         elif step.kind == "fail":
             lines.append(f"No plan: {step.note}.")
     if notes:

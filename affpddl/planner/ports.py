@@ -134,16 +134,31 @@ def declared_names(plan, sampled: dict, taken) -> dict[str, str]:
     return out
 
 
-def geometry_of(expander, result, backend) -> Geometry:
-    """The numbers of the plan's actions, each in the state predicted before it (the planner's own answers)."""
+def geometry_of(expander, result, backend, names: dict[str, str] | None = None) -> Geometry:
+    """The numbers of the plan's actions, each in the state predicted before it (the planner's own answers);
+    then those of the fallback plans (`result.fallbacks`: the tree's alternatives) that the plan does not run,
+    each in the state predicted before it in its fallback plan.  `names`: the declared names to use."""
     from affpddl.planner.expansion import Act
     from affpddl.semattach.contract import GRASP
     from affpddl.semattach.motions import ENGAGE_GAP
 
     domain = expander.domain
+    if names is None:
+        names = declared_names([s for p in [result.plan, *getattr(result, "fallbacks", ())] for s in p],
+                               backend.sampled, list(expander.objects) + list(backend.world.regions))
+    if getattr(result, "fallbacks", ()):
+        import dataclasses
+
+        geometry = geometry_of(expander, dataclasses.replace(result, fallbacks=[]), backend, names)
+        for plan in result.fallbacks:
+            more = geometry_of(expander, dataclasses.replace(result, plan=plan, fallbacks=[]), backend, names)
+            for key, ports in more.actions.items():
+                geometry.actions.setdefault(key, ports)
+            for key, T in more.poses.items():
+                geometry.poses.setdefault(key, T)
+        return geometry
     actions = {a.name: a for a in domain.actions}
-    geometry = Geometry(names=declared_names(result.plan, backend.sampled,
-                                             list(expander.objects) + list(backend.world.regions)))
+    geometry = Geometry(names=names)
     state = expander.initial
     plan = [Act(actions[name], args, 0) for name, args in result.plan]
     motions = [contract.motion_of(domain, act.action) for act in plan]

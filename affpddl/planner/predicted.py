@@ -27,6 +27,7 @@ def world_script(plan) -> str:
         elif isinstance(node, PPA):
             stack.extend(node.post)
             stack.extend(node.pre)
+            stack.extend(node.alternatives)
     names = plan.geometry.names if plan.geometry is not None else {}
     condition_ids, _ = bt.leaf_ids([p.name for p in plan.task.domain.predicates.values()],
                                    [a.name for a in plan.task.domain.actions])

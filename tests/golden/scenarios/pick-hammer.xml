@@ -4,52 +4,99 @@
     <ReactiveSequence name="Goal">
       <ReactiveFallback>
         <isHolding o="can" r="fetch"/>
-        <ReactiveSequence>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <canReachObj o="can" r="fetch"/>
-              <objectAtPose o="can" p="pose_1" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
-            </Sequence>
-            <ReactiveSequence>
-              <Sequence>
-                <ReactiveFallback>
-                  <Sequence name="PostConditionTree">
-                    <canReachObj o="can" r="fetch"/>
-                    <hasHook name="hasHook*1" r="fetch"/>
-                    <canReachPose name="canReachPose*2" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
-                  </Sequence>
-                  <ReactiveSequence>
-                    <robotHandEmpty r="fetch"/>
-                    <canReachObj o="hammer" r="fetch"/>
-                    <augment r="fetch" t="hammer" frame="world" pre_grasp="0.569;0.300;0.885;0.000;0.707;0.000;0.707" grasp="0.569;0.300;0.785;0.000;0.707;0.000;0.707" approach="above" tool_in_gripper="0.020;0.000;-0.119;0.000;-0.707;0.000;0.707" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000"/>
-                  </ReactiveSequence>
-                </ReactiveFallback>
-                <Fallback>
-                  <Sequence name="PostConditionTree">
-                    <canReachObj o="can" r="fetch"/>
-                    <hasHook name="hasHook*1" r="fetch"/>
-                    <canReachPose name="canReachPose*2" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
-                  </Sequence>
-                  <pull name="pull*3" o="can" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.693;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.693;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
-                </Fallback>
+        <Fallback>
+          <ReactiveSequence>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <objectAtPose o="can" p="pose_1" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
               </Sequence>
-              <hasHook name="hasHook*1" r="fetch"/>
-              <isSlidable o="can"/>
-              <straightLineExists o="can" p="pose_1" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
-              <canReachPose name="canReachPose*2" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
-              <pull name="pull*3" o="can" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.693;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.693;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
-            </ReactiveSequence>
-          </ReactiveFallback>
-          <ReactiveFallback>
-            <robotHandEmpty r="fetch"/>
-            <ReactiveSequence>
-              <isHolding o="hammer" r="fetch"/>
-              <drop o="hammer" r="fetch" frame="world" place="0.569;0.300;0.785;0.000;0.707;0.000;0.707"/>
-            </ReactiveSequence>
-          </ReactiveFallback>
-          <isObjectFree o="can"/>
-          <pick-up o="can" r="fetch" frame="world" grasp="0.820;0.000;0.852;0.000;0.000;0.000;1.000"/>
-        </ReactiveSequence>
+              <ReactiveSequence>
+                <Sequence>
+                  <ReactiveFallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasHook name="hasHook*1" r="fetch"/>
+                      <canReachPose name="canReachPose*2" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                    </Sequence>
+                    <ReactiveSequence>
+                      <robotHandEmpty r="fetch"/>
+                      <canReachObj o="hammer" r="fetch"/>
+                      <augment r="fetch" t="hammer" frame="world" pre_grasp="0.569;0.300;0.885;0.000;0.707;0.000;0.707" grasp="0.569;0.300;0.785;0.000;0.707;0.000;0.707" approach="above" tool_in_gripper="0.020;0.000;-0.119;0.000;-0.707;0.000;0.707" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000"/>
+                    </ReactiveSequence>
+                  </ReactiveFallback>
+                  <Fallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasHook name="hasHook*1" r="fetch"/>
+                      <canReachPose name="canReachPose*2" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                    </Sequence>
+                    <pull name="pull*3" o="can" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.693;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.693;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                  </Fallback>
+                </Sequence>
+                <hasHook name="hasHook*1" r="fetch"/>
+                <isSlidable o="can"/>
+                <straightLineExists o="can" p="pose_1" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <canReachPose name="canReachPose*2" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <pull name="pull*3" o="can" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.693;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.693;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <ReactiveFallback>
+              <robotHandEmpty r="fetch"/>
+              <ReactiveSequence>
+                <isHolding o="hammer" r="fetch"/>
+                <drop o="hammer" r="fetch" frame="world" place="0.569;0.300;0.785;0.000;0.707;0.000;0.707"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <isObjectFree o="can"/>
+            <pick-up o="can" r="fetch" frame="world" grasp="0.820;0.000;0.852;0.000;0.000;0.000;1.000"/>
+          </ReactiveSequence>
+          <ReactiveSequence>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <objectAtPose o="can" p="pose_1" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+              </Sequence>
+              <ReactiveSequence>
+                <Sequence>
+                  <ReactiveFallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasHook name="hasHook*4" r="fetch"/>
+                      <canReachPose name="canReachPose*5" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                    </Sequence>
+                    <ReactiveSequence>
+                      <robotHandEmpty r="fetch"/>
+                      <canReachObj o="hammer" r="fetch"/>
+                      <augment r="fetch" t="hammer" frame="world" pre_grasp="0.569;0.300;0.885;0.000;0.707;0.000;0.707" grasp="0.569;0.300;0.785;0.000;0.707;0.000;0.707" approach="above" tool_in_gripper="0.020;0.000;-0.119;0.000;-0.707;0.000;0.707" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000"/>
+                    </ReactiveSequence>
+                  </ReactiveFallback>
+                  <Fallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasHook name="hasHook*4" r="fetch"/>
+                      <canReachPose name="canReachPose*5" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                    </Sequence>
+                    <pull name="pull*6" o="can" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.693;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.693;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                  </Fallback>
+                </Sequence>
+                <hasHook name="hasHook*4" r="fetch"/>
+                <isSlidable o="can"/>
+                <straightLineExists o="can" p="pose_1" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <canReachPose name="canReachPose*5" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <pull name="pull*6" o="can" p="pose_1" r="fetch" p_pose="0.820;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.693;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.693;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.820;0.000;0.811;0.000;0.000;0.000;1.000"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <ReactiveFallback>
+              <robotHandEmpty r="fetch"/>
+              <ReactiveSequence>
+                <isHolding o="hammer" r="fetch"/>
+                <drop o="hammer" r="fetch" frame="world" place="0.569;0.300;0.785;0.000;0.707;0.000;0.707"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <augment r="fetch" t="can" frame="world" pre_grasp="0.712;0.000;0.829;-1.000;0.000;0.000;0.000" grasp="0.812;0.000;0.829;-1.000;0.000;0.000;0.000" approach="lateral" tool_in_gripper="0.008;0.000;0.018;1.000;0.000;0.000;0.000" contact_in_gripper="0.008;0.000;0.079;0.500;-0.500;0.500;0.500"/>
+          </ReactiveSequence>
+        </Fallback>
       </ReactiveFallback>
     </ReactiveSequence>
   </BehaviorTree>

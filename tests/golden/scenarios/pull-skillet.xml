@@ -13,11 +13,18 @@
                 <canReachObj name="canReachObj*1" o="can" r="fetch"/>
                 <canReachPose name="canReachPose*2" p="near" r="fetch" p_pose="0.720;0.000;0.811;0.000;0.000;0.000;1.000"/>
               </Sequence>
-              <ReactiveSequence>
-                <robotHandEmpty r="fetch"/>
-                <canReachObj o="skillet" r="fetch"/>
-                <augment r="fetch" t="skillet" frame="world" pre_grasp="0.461;-0.270;0.893;0.000;0.707;0.000;0.707" grasp="0.461;-0.270;0.793;0.000;0.707;0.000;0.707" approach="above" tool_in_gripper="0.020;0.000;0.289;0.707;0.000;-0.707;0.000" contact_in_gripper="0.039;0.070;0.180;0.707;0.000;-0.707;0.000"/>
-              </ReactiveSequence>
+              <Fallback>
+                <ReactiveSequence>
+                  <robotHandEmpty r="fetch"/>
+                  <canReachObj o="skillet" r="fetch"/>
+                  <augment r="fetch" t="skillet" frame="world" pre_grasp="0.461;-0.270;0.893;0.000;0.707;0.000;0.707" grasp="0.461;-0.270;0.793;0.000;0.707;0.000;0.707" approach="above" tool_in_gripper="0.020;0.000;0.289;0.707;0.000;-0.707;0.000" contact_in_gripper="0.039;0.070;0.180;0.707;0.000;-0.707;0.000"/>
+                </ReactiveSequence>
+                <ReactiveSequence>
+                  <robotHandEmpty r="fetch"/>
+                  <canReachObj o="umbrella" r="fetch"/>
+                  <augment r="fetch" t="umbrella" frame="world" pre_grasp="0.650;0.300;0.885;-0.707;0.000;0.707;0.000" grasp="0.650;0.300;0.785;-0.707;0.000;0.707;0.000" approach="above" tool_in_gripper="0.005;0.000;-0.600;0.000;-0.707;0.000;0.707" contact_in_gripper="0.005;0.081;0.180;-0.707;0.000;0.707;0.000"/>
+                </ReactiveSequence>
+              </Fallback>
             </ReactiveFallback>
             <Fallback>
               <Sequence name="PostConditionTree">

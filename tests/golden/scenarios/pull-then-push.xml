@@ -34,14 +34,28 @@
               <straightLineExists o="can" p="aside" p_pose="0.950;0.300;0.811;0.000;0.000;0.000;1.000"/>
               <objectAtPose o="can" p="pose_1" p_pose="0.700;0.000;0.811;0.000;0.000;0.000;1.000"/>
             </Sequence>
-            <ReactiveSequence>
-              <canReachObj o="can" r="fetch"/>
-              <hasHook r="fetch"/>
-              <isSlidable o="can"/>
-              <straightLineExists o="can" p="pose_1" p_pose="0.700;0.000;0.811;0.000;0.000;0.000;1.000"/>
-              <canReachPose p="pose_1" r="fetch" p_pose="0.700;0.000;0.811;0.000;0.000;0.000;1.000"/>
-              <pull o="can" p="pose_1" r="fetch" p_pose="0.700;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.573;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.573;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.700;0.000;0.811;0.000;0.000;0.000;1.000"/>
-            </ReactiveSequence>
+            <Sequence name="PostConditionTree">
+              <straightLineExists o="can" p="aside" p_pose="0.950;0.300;0.811;0.000;0.000;0.000;1.000"/>
+              <objectAtPose o="can" p="pose_2" p_pose="0.660;0.000;0.811;0.000;0.000;0.000;1.000"/>
+            </Sequence>
+            <Fallback>
+              <ReactiveSequence>
+                <canReachObj o="can" r="fetch"/>
+                <hasHook r="fetch"/>
+                <isSlidable o="can"/>
+                <straightLineExists o="can" p="pose_1" p_pose="0.700;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <canReachPose p="pose_1" r="fetch" p_pose="0.700;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <pull o="can" p="pose_1" r="fetch" p_pose="0.700;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.573;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.573;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.700;0.000;0.811;0.000;0.000;0.000;1.000"/>
+              </ReactiveSequence>
+              <ReactiveSequence>
+                <canReachObj o="can" r="fetch"/>
+                <hasHook r="fetch"/>
+                <isSlidable o="can"/>
+                <straightLineExists o="can" p="pose_2" p_pose="0.660;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <canReachPose p="pose_2" r="fetch" p_pose="0.660;0.000;0.811;0.000;0.000;0.000;1.000"/>
+                <pull o="can" p="pose_2" r="fetch" p_pose="0.660;0.000;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.024;-0.053;0.160;0.707;0.000;-0.707;0.000" engage="0.788;-0.024;0.907;0.500;0.500;0.500;0.500" contact="0.948;0.000;0.854;0.000;-0.707;0.707;0.000" stroke="0.788;-0.024;0.907;0.500;0.500;0.500;0.500|0.533;-0.024;0.907;0.500;0.500;0.500;0.500" retreat="0.533;-0.024;0.987;0.500;0.500;0.500;0.500" target="0.660;0.000;0.811;0.000;0.000;0.000;1.000"/>
+              </ReactiveSequence>
+            </Fallback>
           </ReactiveFallback>
           <canReachPose name="canReachPose*2" p="aside" r="fetch" p_pose="0.950;0.300;0.811;0.000;0.000;0.000;1.000"/>
           <push name="push*3" o="can" p="aside" r="fetch" p_pose="0.950;0.300;0.811;0.000;0.000;0.000;1.000" frame="world" contact_in_gripper="0.020;0.033;0.211;0.000;-0.707;0.000;0.707" engage="0.519;-0.187;0.856;-0.665;0.241;-0.241;0.665" contact="0.669;-0.037;0.823;-0.640;-0.300;0.300;0.640" stroke="0.519;-0.187;0.856;-0.665;0.241;-0.241;0.665|0.779;0.125;0.856;-0.665;0.241;-0.241;0.665" retreat="0.727;0.063;0.856;-0.665;0.241;-0.241;0.665" target="0.950;0.300;0.811;0.000;0.000;0.000;1.000"/>

@@ -4,62 +4,154 @@
     <ReactiveSequence name="Goal">
       <ReactiveFallback>
         <objectAtPose o="can" p="beyond"/>
-        <ReactiveSequence>
-          <Sequence>
-            <ReactiveFallback>
-              <Sequence name="PostConditionTree">
-                <canReachObj o="can" r="fetch"/>
-                <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
-              </Sequence>
-              <ReactiveSequence>
-                <robotHandEmpty r="fetch"/>
-                <canReachObj o="hammer" r="fetch"/>
-                <augment r="fetch" t="hammer"/>
-              </ReactiveSequence>
-            </ReactiveFallback>
-            <Fallback>
-              <Sequence name="PostConditionTree">
-                <canReachObj o="can" r="fetch"/>
-                <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
-              </Sequence>
-              <push name="push*3" o="can" p="beyond" r="fetch"/>
-            </Fallback>
-          </Sequence>
-          <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-          <isSlidable o="can"/>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <straightLineExists o="can" p="beyond"/>
-              <objectAtPose o="can" p="mid2"/>
-            </Sequence>
-            <ReactiveSequence>
-              <canReachObj name="canReachObj*4" o="can" r="fetch"/>
-              <hasFlatEnd r="fetch"/>
-              <isSlidable o="can"/>
+        <Fallback>
+          <ReactiveSequence>
+            <Sequence>
               <ReactiveFallback>
                 <Sequence name="PostConditionTree">
-                  <straightLineExists o="can" p="mid2"/>
-                  <canReachObj name="canReachObj*4" o="can" r="fetch"/>
-                  <objectAtPose o="can" p="mid3"/>
+                  <canReachObj o="can" r="fetch"/>
+                  <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                  <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
                 </Sequence>
                 <ReactiveSequence>
-                  <canReachObj o="can" r="fetch"/>
-                  <hasFlatEnd r="fetch"/>
-                  <isSlidable o="can"/>
-                  <straightLineExists o="can" p="mid3"/>
-                  <canReachPose p="mid3" r="fetch"/>
-                  <push o="can" p="mid3" r="fetch"/>
+                  <robotHandEmpty r="fetch"/>
+                  <canReachObj o="hammer" r="fetch"/>
+                  <augment r="fetch" t="hammer"/>
                 </ReactiveSequence>
               </ReactiveFallback>
-              <canReachPose p="mid2" r="fetch"/>
-              <push o="can" p="mid2" r="fetch"/>
-            </ReactiveSequence>
-          </ReactiveFallback>
-          <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
-          <push name="push*3" o="can" p="beyond" r="fetch"/>
-        </ReactiveSequence>
+              <Fallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                  <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+                </Sequence>
+                <push name="push*3" o="can" p="beyond" r="fetch"/>
+              </Fallback>
+            </Sequence>
+            <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+            <isSlidable o="can"/>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <straightLineExists o="can" p="beyond"/>
+                <objectAtPose o="can" p="mid2"/>
+              </Sequence>
+              <Fallback>
+                <ReactiveSequence>
+                  <canReachObj name="canReachObj*4" o="can" r="fetch"/>
+                  <hasFlatEnd r="fetch"/>
+                  <isSlidable o="can"/>
+                  <ReactiveFallback>
+                    <Sequence name="PostConditionTree">
+                      <straightLineExists o="can" p="mid2"/>
+                      <canReachObj name="canReachObj*4" o="can" r="fetch"/>
+                      <objectAtPose o="can" p="mid3"/>
+                    </Sequence>
+                    <Fallback>
+                      <ReactiveSequence>
+                        <canReachObj o="can" r="fetch"/>
+                        <hasFlatEnd r="fetch"/>
+                        <isSlidable o="can"/>
+                        <straightLineExists o="can" p="mid3"/>
+                        <canReachPose p="mid3" r="fetch"/>
+                        <push o="can" p="mid3" r="fetch"/>
+                      </ReactiveSequence>
+                      <ReactiveSequence>
+                        <canReachObj o="can" r="fetch"/>
+                        <hasHook r="fetch"/>
+                        <isSlidable o="can"/>
+                        <straightLineExists o="can" p="mid3"/>
+                        <canReachPose p="mid3" r="fetch"/>
+                        <pull o="can" p="mid3" r="fetch"/>
+                      </ReactiveSequence>
+                    </Fallback>
+                  </ReactiveFallback>
+                  <canReachPose p="mid2" r="fetch"/>
+                  <push o="can" p="mid2" r="fetch"/>
+                </ReactiveSequence>
+                <ReactiveSequence>
+                  <canReachObj name="canReachObj*5" o="can" r="fetch"/>
+                  <hasHook r="fetch"/>
+                  <isSlidable o="can"/>
+                  <ReactiveFallback>
+                    <Sequence name="PostConditionTree">
+                      <straightLineExists o="can" p="mid2"/>
+                      <canReachObj name="canReachObj*5" o="can" r="fetch"/>
+                      <objectAtPose o="can" p="mid3"/>
+                    </Sequence>
+                    <ReactiveSequence>
+                      <canReachObj o="can" r="fetch"/>
+                      <hasFlatEnd r="fetch"/>
+                      <isSlidable o="can"/>
+                      <straightLineExists o="can" p="mid3"/>
+                      <canReachPose p="mid3" r="fetch"/>
+                      <push o="can" p="mid3" r="fetch"/>
+                    </ReactiveSequence>
+                  </ReactiveFallback>
+                  <canReachPose p="mid2" r="fetch"/>
+                  <pull o="can" p="mid2" r="fetch"/>
+                </ReactiveSequence>
+              </Fallback>
+            </ReactiveFallback>
+            <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+            <push name="push*3" o="can" p="beyond" r="fetch"/>
+          </ReactiveSequence>
+          <ReactiveSequence>
+            <Sequence>
+              <ReactiveFallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasHook name="hasHook*6" r="fetch"/>
+                  <canReachPose name="canReachPose*7" p="beyond" r="fetch"/>
+                </Sequence>
+                <ReactiveSequence>
+                  <robotHandEmpty r="fetch"/>
+                  <canReachObj o="hammer" r="fetch"/>
+                  <augment r="fetch" t="hammer"/>
+                </ReactiveSequence>
+              </ReactiveFallback>
+              <Fallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasHook name="hasHook*6" r="fetch"/>
+                  <canReachPose name="canReachPose*7" p="beyond" r="fetch"/>
+                </Sequence>
+                <pull name="pull*8" o="can" p="beyond" r="fetch"/>
+              </Fallback>
+            </Sequence>
+            <hasHook name="hasHook*6" r="fetch"/>
+            <isSlidable o="can"/>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <straightLineExists o="can" p="beyond"/>
+                <objectAtPose o="can" p="mid2"/>
+              </Sequence>
+              <ReactiveSequence>
+                <canReachObj name="canReachObj*9" o="can" r="fetch"/>
+                <hasFlatEnd r="fetch"/>
+                <isSlidable o="can"/>
+                <ReactiveFallback>
+                  <Sequence name="PostConditionTree">
+                    <straightLineExists o="can" p="mid2"/>
+                    <canReachObj name="canReachObj*9" o="can" r="fetch"/>
+                    <objectAtPose o="can" p="mid3"/>
+                  </Sequence>
+                  <ReactiveSequence>
+                    <canReachObj o="can" r="fetch"/>
+                    <hasFlatEnd r="fetch"/>
+                    <isSlidable o="can"/>
+                    <straightLineExists o="can" p="mid3"/>
+                    <canReachPose p="mid3" r="fetch"/>
+                    <push o="can" p="mid3" r="fetch"/>
+                  </ReactiveSequence>
+                </ReactiveFallback>
+                <canReachPose p="mid2" r="fetch"/>
+                <push o="can" p="mid2" r="fetch"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <canReachPose name="canReachPose*7" p="beyond" r="fetch"/>
+            <pull name="pull*8" o="can" p="beyond" r="fetch"/>
+          </ReactiveSequence>
+        </Fallback>
       </ReactiveFallback>
     </ReactiveSequence>
   </BehaviorTree>
@@ -67,6 +159,11 @@
     <Action ID="augment">
       <input_port name="r"/>
       <input_port name="t"/>
+    </Action>
+    <Action ID="pull">
+      <input_port name="o"/>
+      <input_port name="p"/>
+      <input_port name="r"/>
     </Action>
     <Action ID="push">
       <input_port name="o"/>
@@ -82,6 +179,9 @@
       <input_port name="r"/>
     </Condition>
     <Condition ID="hasFlatEnd">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="hasHook">
       <input_port name="r"/>
     </Condition>
     <Condition ID="isSlidable">

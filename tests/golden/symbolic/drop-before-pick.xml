@@ -4,52 +4,99 @@
     <ReactiveSequence name="Goal">
       <ReactiveFallback>
         <isHolding o="can" r="fetch"/>
-        <ReactiveSequence>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <canReachObj o="can" r="fetch"/>
-              <objectAtPose o="can" p="near"/>
-            </Sequence>
-            <ReactiveSequence>
-              <Sequence>
-                <ReactiveFallback>
-                  <Sequence name="PostConditionTree">
-                    <canReachObj o="can" r="fetch"/>
-                    <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                    <canReachPose name="canReachPose*2" p="near" r="fetch"/>
-                  </Sequence>
-                  <ReactiveSequence>
-                    <robotHandEmpty r="fetch"/>
-                    <canReachObj o="stick" r="fetch"/>
-                    <augment r="fetch" t="stick"/>
-                  </ReactiveSequence>
-                </ReactiveFallback>
-                <Fallback>
-                  <Sequence name="PostConditionTree">
-                    <canReachObj o="can" r="fetch"/>
-                    <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                    <canReachPose name="canReachPose*2" p="near" r="fetch"/>
-                  </Sequence>
-                  <push name="push*3" o="can" p="near" r="fetch"/>
-                </Fallback>
+        <Fallback>
+          <ReactiveSequence>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <objectAtPose o="can" p="near"/>
               </Sequence>
-              <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-              <isSlidable o="can"/>
-              <straightLineExists o="can" p="near"/>
-              <canReachPose name="canReachPose*2" p="near" r="fetch"/>
-              <push name="push*3" o="can" p="near" r="fetch"/>
-            </ReactiveSequence>
-          </ReactiveFallback>
-          <ReactiveFallback>
-            <robotHandEmpty r="fetch"/>
-            <ReactiveSequence>
-              <isHolding o="stick" r="fetch"/>
-              <drop o="stick" r="fetch"/>
-            </ReactiveSequence>
-          </ReactiveFallback>
-          <isObjectFree o="can"/>
-          <pick-up o="can" r="fetch"/>
-        </ReactiveSequence>
+              <ReactiveSequence>
+                <Sequence>
+                  <ReactiveFallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                      <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+                    </Sequence>
+                    <ReactiveSequence>
+                      <robotHandEmpty r="fetch"/>
+                      <canReachObj o="stick" r="fetch"/>
+                      <augment r="fetch" t="stick"/>
+                    </ReactiveSequence>
+                  </ReactiveFallback>
+                  <Fallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                      <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+                    </Sequence>
+                    <push name="push*3" o="can" p="near" r="fetch"/>
+                  </Fallback>
+                </Sequence>
+                <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                <isSlidable o="can"/>
+                <straightLineExists o="can" p="near"/>
+                <canReachPose name="canReachPose*2" p="near" r="fetch"/>
+                <push name="push*3" o="can" p="near" r="fetch"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <ReactiveFallback>
+              <robotHandEmpty r="fetch"/>
+              <ReactiveSequence>
+                <isHolding o="stick" r="fetch"/>
+                <drop o="stick" r="fetch"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <isObjectFree o="can"/>
+            <pick-up o="can" r="fetch"/>
+          </ReactiveSequence>
+          <ReactiveSequence>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <canReachObj o="can" r="fetch"/>
+                <objectAtPose o="can" p="near"/>
+              </Sequence>
+              <ReactiveSequence>
+                <Sequence>
+                  <ReactiveFallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasFlatEnd name="hasFlatEnd*4" r="fetch"/>
+                      <canReachPose name="canReachPose*5" p="near" r="fetch"/>
+                    </Sequence>
+                    <ReactiveSequence>
+                      <robotHandEmpty r="fetch"/>
+                      <canReachObj o="stick" r="fetch"/>
+                      <augment r="fetch" t="stick"/>
+                    </ReactiveSequence>
+                  </ReactiveFallback>
+                  <Fallback>
+                    <Sequence name="PostConditionTree">
+                      <canReachObj o="can" r="fetch"/>
+                      <hasFlatEnd name="hasFlatEnd*4" r="fetch"/>
+                      <canReachPose name="canReachPose*5" p="near" r="fetch"/>
+                    </Sequence>
+                    <push name="push*6" o="can" p="near" r="fetch"/>
+                  </Fallback>
+                </Sequence>
+                <hasFlatEnd name="hasFlatEnd*4" r="fetch"/>
+                <isSlidable o="can"/>
+                <straightLineExists o="can" p="near"/>
+                <canReachPose name="canReachPose*5" p="near" r="fetch"/>
+                <push name="push*6" o="can" p="near" r="fetch"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <ReactiveFallback>
+              <robotHandEmpty r="fetch"/>
+              <ReactiveSequence>
+                <isHolding o="stick" r="fetch"/>
+                <drop o="stick" r="fetch"/>
+              </ReactiveSequence>
+            </ReactiveFallback>
+            <augment r="fetch" t="can"/>
+          </ReactiveSequence>
+        </Fallback>
       </ReactiveFallback>
     </ReactiveSequence>
   </BehaviorTree>

@@ -4,48 +4,102 @@
     <ReactiveSequence name="Goal">
       <ReactiveFallback>
         <objectAtPose o="can" p="beyond"/>
-        <ReactiveSequence>
-          <Sequence>
+        <Fallback>
+          <ReactiveSequence>
+            <Sequence>
+              <ReactiveFallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                  <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+                </Sequence>
+                <ReactiveSequence>
+                  <robotHandEmpty r="fetch"/>
+                  <canReachObj o="hammer" r="fetch"/>
+                  <augment r="fetch" t="hammer"/>
+                </ReactiveSequence>
+              </ReactiveFallback>
+              <Fallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+                  <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+                </Sequence>
+                <push name="push*3" o="can" p="beyond" r="fetch"/>
+              </Fallback>
+            </Sequence>
+            <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
+            <isSlidable o="can"/>
             <ReactiveFallback>
               <Sequence name="PostConditionTree">
-                <canReachObj o="can" r="fetch"/>
-                <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+                <straightLineExists o="can" p="beyond"/>
+                <objectAtPose o="can" p="mid"/>
+              </Sequence>
+              <Fallback>
+                <ReactiveSequence>
+                  <canReachObj o="can" r="fetch"/>
+                  <hasFlatEnd r="fetch"/>
+                  <isSlidable o="can"/>
+                  <straightLineExists o="can" p="mid"/>
+                  <canReachPose p="mid" r="fetch"/>
+                  <push o="can" p="mid" r="fetch"/>
+                </ReactiveSequence>
+                <ReactiveSequence>
+                  <canReachObj o="can" r="fetch"/>
+                  <hasHook r="fetch"/>
+                  <isSlidable o="can"/>
+                  <straightLineExists o="can" p="mid"/>
+                  <canReachPose p="mid" r="fetch"/>
+                  <pull o="can" p="mid" r="fetch"/>
+                </ReactiveSequence>
+              </Fallback>
+            </ReactiveFallback>
+            <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
+            <push name="push*3" o="can" p="beyond" r="fetch"/>
+          </ReactiveSequence>
+          <ReactiveSequence>
+            <Sequence>
+              <ReactiveFallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasHook name="hasHook*4" r="fetch"/>
+                  <canReachPose name="canReachPose*5" p="beyond" r="fetch"/>
+                </Sequence>
+                <ReactiveSequence>
+                  <robotHandEmpty r="fetch"/>
+                  <canReachObj o="hammer" r="fetch"/>
+                  <augment r="fetch" t="hammer"/>
+                </ReactiveSequence>
+              </ReactiveFallback>
+              <Fallback>
+                <Sequence name="PostConditionTree">
+                  <canReachObj o="can" r="fetch"/>
+                  <hasHook name="hasHook*4" r="fetch"/>
+                  <canReachPose name="canReachPose*5" p="beyond" r="fetch"/>
+                </Sequence>
+                <pull name="pull*6" o="can" p="beyond" r="fetch"/>
+              </Fallback>
+            </Sequence>
+            <hasHook name="hasHook*4" r="fetch"/>
+            <isSlidable o="can"/>
+            <ReactiveFallback>
+              <Sequence name="PostConditionTree">
+                <straightLineExists o="can" p="beyond"/>
+                <objectAtPose o="can" p="mid"/>
               </Sequence>
               <ReactiveSequence>
-                <robotHandEmpty r="fetch"/>
-                <canReachObj o="hammer" r="fetch"/>
-                <augment r="fetch" t="hammer"/>
+                <canReachObj o="can" r="fetch"/>
+                <hasFlatEnd r="fetch"/>
+                <isSlidable o="can"/>
+                <straightLineExists o="can" p="mid"/>
+                <canReachPose p="mid" r="fetch"/>
+                <push o="can" p="mid" r="fetch"/>
               </ReactiveSequence>
             </ReactiveFallback>
-            <Fallback>
-              <Sequence name="PostConditionTree">
-                <canReachObj o="can" r="fetch"/>
-                <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-                <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
-              </Sequence>
-              <push name="push*3" o="can" p="beyond" r="fetch"/>
-            </Fallback>
-          </Sequence>
-          <hasFlatEnd name="hasFlatEnd*1" r="fetch"/>
-          <isSlidable o="can"/>
-          <ReactiveFallback>
-            <Sequence name="PostConditionTree">
-              <straightLineExists o="can" p="beyond"/>
-              <objectAtPose o="can" p="mid"/>
-            </Sequence>
-            <ReactiveSequence>
-              <canReachObj o="can" r="fetch"/>
-              <hasFlatEnd r="fetch"/>
-              <isSlidable o="can"/>
-              <straightLineExists o="can" p="mid"/>
-              <canReachPose p="mid" r="fetch"/>
-              <push o="can" p="mid" r="fetch"/>
-            </ReactiveSequence>
-          </ReactiveFallback>
-          <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
-          <push name="push*3" o="can" p="beyond" r="fetch"/>
-        </ReactiveSequence>
+            <canReachPose name="canReachPose*5" p="beyond" r="fetch"/>
+            <pull name="pull*6" o="can" p="beyond" r="fetch"/>
+          </ReactiveSequence>
+        </Fallback>
       </ReactiveFallback>
     </ReactiveSequence>
   </BehaviorTree>
@@ -53,6 +107,11 @@
     <Action ID="augment">
       <input_port name="r"/>
       <input_port name="t"/>
+    </Action>
+    <Action ID="pull">
+      <input_port name="o"/>
+      <input_port name="p"/>
+      <input_port name="r"/>
     </Action>
     <Action ID="push">
       <input_port name="o"/>
@@ -68,6 +127,9 @@
       <input_port name="r"/>
     </Condition>
     <Condition ID="hasFlatEnd">
+      <input_port name="r"/>
+    </Condition>
+    <Condition ID="hasHook">
       <input_port name="r"/>
     </Condition>
     <Condition ID="isSlidable">
