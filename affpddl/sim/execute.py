@@ -29,7 +29,9 @@ implements its leaves against the simulated world:
 - a stroke closes the engage gap (the contact starts ENGAGE_GAP off the body)
   before the body moves, so it ends where the target is (a sampled pose allows
   0.01 m); when it leaves the body short or aside, the next stroke runs along
-  the remaining way, from the arm's present IK branch where it has one.
+  the remaining way, from the arm's present IK branch where it has one; when
+  the last leaves it outside the target, the action fails (FAILURE: the
+  tree's next alternative runs, or the task is planned again).
 
 The executor's model checks are the backend's: given a backend that ignores a
 held tool's collisions (`backend_for(..., ignore_collisions=True)`, `affpddl
@@ -38,7 +40,8 @@ checking it against anything, and physics alone decides whether it passes
 (tests/test_counterfactual.py: a handle too thick for the slot jams in it).
 
 When the tree fails (a condition found false, an action that could not be
-carried out), the task is planned again from the observed state and the new
+carried out, no alternative left), or succeeds while a goal condition does not
+hold in the world as observed at the end, the task is planned again from the observed state and the new
 tree run (BehaviorTree.CPP cannot edit a built tree), up to `replans` times.
 Success means the goal conditions hold in the final simulated state.
 
@@ -218,7 +221,10 @@ class Executor(Stroking, Taking):
             runs.append(run)
             result = None
             if run.status == "SUCCESS":
-                break
+                if all(ok for _, ok in self.goals(state)):
+                    break
+                # the tree's root succeeded on a reading the world no longer gives: planned again from it
+                run.failure = "the tree succeeded, but a goal condition does not hold in the world"
         goals = self.goals(state)
         ok = all(v for _, v in goals)
         return ExecutionResult(ok, goals, runs, "" if ok else (runs[-1].failure or "a goal condition does not hold"))

@@ -37,16 +37,19 @@ class Stroking:
     def stroke(self, body: str, target: str, state: State, mode: str) -> bool:
         """Engage the body with the end effector's contact and move the contact along the motion until the
         body is at the target; when a stroke leaves it short (it slid along the contact, or lagged), once more
-        from where it is then, up to STROKE_TRIES strokes in all."""
+        from where it is then, up to STROKE_TRIES strokes in all.  False (the action's FAILURE: the tree's
+        next alternative, or a re-plan) when a stroke cannot be carried out or the body ends short of the
+        target or aside: a stroke that leaves it outside is never a success."""
         for attempt in range(STROKE_TRIES):
             if attempt:
                 state = self.observed(state)  # the body where the last stroke left it
             if not self._stroke_once(body, target, state, mode):
-                return attempt > 0  # a later stroke: the first moved the body, the tree's conditions judge it
+                return False
             state = self.observed(state)
             if self.backend.object_at_pose(body, target, state):
                 return True
-        return True
+        self.sim.last_failure = f"{body} ended outside {target} after {STROKE_TRIES} strokes"
+        return False
 
     def _stroke_once(self, body: str, target: str, state: State, mode: str) -> bool:
         """One stroke: the first (`_strokes`) whose line is collision-free in the model (the body out of the
