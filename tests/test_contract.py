@@ -201,9 +201,13 @@ def test_json_has_the_times_the_expansions_and_the_ports_numbers():
     assert data["stats"]["expansions"] == plan.result.stats.expanded > 0
     assert [step["args"] for step in data["plan"]][1] == ["can", "pose_1", "fetch"]
     _, kinds, leaves = _leaves(plan.xml())
+    def leaf_of(entry):  # the action's leaf: its ID and its name ports (the first ones) the step's arguments
+        return next(leaf for leaf in leaves if leaf.tag == entry["action"] and kinds[leaf.tag] == "Action"
+                    and [v for k, v in leaf.attrib.items() if k != "name"][:len(entry["args"])] == entry["args"])
+
     by_id = {leaf.tag: leaf for leaf in leaves if kinds[leaf.tag] == "Action"}
     for entry in data["geometry"]["actions"]:
-        leaf = by_id[entry["action"]]
+        leaf = leaf_of(entry)
         for port, value in entry["ports"].items():
             if isinstance(value, str):
                 assert leaf.get(port) == value

@@ -527,13 +527,16 @@ def ppa(
     def chain_of(pre: Seq[Node], act: Node) -> Node:
         return Sequence([*pre, act], reactive=True) if pre else act
 
+    def unlinked(node: Node) -> list:  # the same conditions, whatever their links
+        return [(type(n).__name__, getattr(n, "id", None), getattr(n, "ports", None)) for n in iter_nodes(node)]
+
     posts = [post_of(postconditions)]
     chain: Node = chain_of(preconditions, action)
     if alternatives:
         chains = [chain]
         for alt_post, alt_pre, alt_action in alternatives:
             node = post_of(alt_post)
-            if node not in posts:
+            if all(unlinked(node) != unlinked(p) for p in posts):
                 posts.append(node)
             chains.append(chain_of(alt_pre, alt_action))
         chain = Fallback(chains, reactive=False)

@@ -35,49 +35,17 @@
                 <straightLineExists o="can" p="beyond"/>
                 <objectAtPose o="can" p="mid2"/>
               </Sequence>
-              <Fallback>
-                <ReactiveSequence>
-                  <canReachObj name="canReachObj*4" o="can" r="fetch"/>
-                  <hasFlatEnd r="fetch"/>
-                  <isSlidable o="can"/>
-                  <ReactiveFallback>
-                    <Sequence name="PostConditionTree">
-                      <straightLineExists o="can" p="mid2"/>
-                      <canReachObj name="canReachObj*4" o="can" r="fetch"/>
-                      <objectAtPose o="can" p="mid3"/>
-                    </Sequence>
-                    <Fallback>
-                      <ReactiveSequence>
-                        <canReachObj o="can" r="fetch"/>
-                        <hasFlatEnd r="fetch"/>
-                        <isSlidable o="can"/>
-                        <straightLineExists o="can" p="mid3"/>
-                        <canReachPose p="mid3" r="fetch"/>
-                        <push o="can" p="mid3" r="fetch"/>
-                      </ReactiveSequence>
-                      <ReactiveSequence>
-                        <canReachObj o="can" r="fetch"/>
-                        <hasHook r="fetch"/>
-                        <isSlidable o="can"/>
-                        <straightLineExists o="can" p="mid3"/>
-                        <canReachPose p="mid3" r="fetch"/>
-                        <pull o="can" p="mid3" r="fetch"/>
-                      </ReactiveSequence>
-                    </Fallback>
-                  </ReactiveFallback>
-                  <canReachPose p="mid2" r="fetch"/>
-                  <push o="can" p="mid2" r="fetch"/>
-                </ReactiveSequence>
-                <ReactiveSequence>
-                  <canReachObj name="canReachObj*5" o="can" r="fetch"/>
-                  <hasHook r="fetch"/>
-                  <isSlidable o="can"/>
-                  <ReactiveFallback>
-                    <Sequence name="PostConditionTree">
-                      <straightLineExists o="can" p="mid2"/>
-                      <canReachObj name="canReachObj*5" o="can" r="fetch"/>
-                      <objectAtPose o="can" p="mid3"/>
-                    </Sequence>
+              <ReactiveSequence>
+                <canReachObj name="canReachObj*4" o="can" r="fetch"/>
+                <hasFlatEnd r="fetch"/>
+                <isSlidable o="can"/>
+                <ReactiveFallback>
+                  <Sequence name="PostConditionTree">
+                    <straightLineExists o="can" p="mid2"/>
+                    <canReachObj name="canReachObj*4" o="can" r="fetch"/>
+                    <objectAtPose o="can" p="mid3"/>
+                  </Sequence>
+                  <Fallback>
                     <ReactiveSequence>
                       <canReachObj o="can" r="fetch"/>
                       <hasFlatEnd r="fetch"/>
@@ -86,11 +54,19 @@
                       <canReachPose p="mid3" r="fetch"/>
                       <push o="can" p="mid3" r="fetch"/>
                     </ReactiveSequence>
-                  </ReactiveFallback>
-                  <canReachPose p="mid2" r="fetch"/>
-                  <pull o="can" p="mid2" r="fetch"/>
-                </ReactiveSequence>
-              </Fallback>
+                    <ReactiveSequence>
+                      <canReachObj o="can" r="fetch"/>
+                      <hasHook r="fetch"/>
+                      <isSlidable o="can"/>
+                      <straightLineExists o="can" p="mid3"/>
+                      <canReachPose p="mid3" r="fetch"/>
+                      <pull o="can" p="mid3" r="fetch"/>
+                    </ReactiveSequence>
+                  </Fallback>
+                </ReactiveFallback>
+                <canReachPose p="mid2" r="fetch"/>
+                <push o="can" p="mid2" r="fetch"/>
+              </ReactiveSequence>
             </ReactiveFallback>
             <canReachPose name="canReachPose*2" p="beyond" r="fetch"/>
             <push name="push*3" o="can" p="beyond" r="fetch"/>
@@ -100,8 +76,8 @@
               <ReactiveFallback>
                 <Sequence name="PostConditionTree">
                   <canReachObj o="can" r="fetch"/>
-                  <hasHook name="hasHook*6" r="fetch"/>
-                  <canReachPose name="canReachPose*7" p="beyond" r="fetch"/>
+                  <hasHook name="hasHook*5" r="fetch"/>
+                  <canReachPose name="canReachPose*6" p="beyond" r="fetch"/>
                 </Sequence>
                 <ReactiveSequence>
                   <robotHandEmpty r="fetch"/>
@@ -112,13 +88,13 @@
               <Fallback>
                 <Sequence name="PostConditionTree">
                   <canReachObj o="can" r="fetch"/>
-                  <hasHook name="hasHook*6" r="fetch"/>
-                  <canReachPose name="canReachPose*7" p="beyond" r="fetch"/>
+                  <hasHook name="hasHook*5" r="fetch"/>
+                  <canReachPose name="canReachPose*6" p="beyond" r="fetch"/>
                 </Sequence>
-                <pull name="pull*8" o="can" p="beyond" r="fetch"/>
+                <pull name="pull*7" o="can" p="beyond" r="fetch"/>
               </Fallback>
             </Sequence>
-            <hasHook name="hasHook*6" r="fetch"/>
+            <hasHook name="hasHook*5" r="fetch"/>
             <isSlidable o="can"/>
             <ReactiveFallback>
               <Sequence name="PostConditionTree">
@@ -126,13 +102,13 @@
                 <objectAtPose o="can" p="mid2"/>
               </Sequence>
               <ReactiveSequence>
-                <canReachObj name="canReachObj*9" o="can" r="fetch"/>
+                <canReachObj name="canReachObj*8" o="can" r="fetch"/>
                 <hasFlatEnd r="fetch"/>
                 <isSlidable o="can"/>
                 <ReactiveFallback>
                   <Sequence name="PostConditionTree">
                     <straightLineExists o="can" p="mid2"/>
-                    <canReachObj name="canReachObj*9" o="can" r="fetch"/>
+                    <canReachObj name="canReachObj*8" o="can" r="fetch"/>
                     <objectAtPose o="can" p="mid3"/>
                   </Sequence>
                   <ReactiveSequence>
@@ -148,8 +124,8 @@
                 <push o="can" p="mid2" r="fetch"/>
               </ReactiveSequence>
             </ReactiveFallback>
-            <canReachPose name="canReachPose*7" p="beyond" r="fetch"/>
-            <pull name="pull*8" o="can" p="beyond" r="fetch"/>
+            <canReachPose name="canReachPose*6" p="beyond" r="fetch"/>
+            <pull name="pull*7" o="can" p="beyond" r="fetch"/>
           </ReactiveSequence>
         </Fallback>
       </ReactiveFallback>
