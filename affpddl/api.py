@@ -220,7 +220,7 @@ def simulate(task: Task, *, plan: Plan | None = None, gif: str | Path | None = N
     re-plan from the observed state when it fails; the `affpddl.sim.execute.ExecutionResult` (`.success`,
     `.goals`, `.runs`)."""
     from affpddl.sim.execute import Executor
-    from affpddl.sim.render import GifRecorder
+    from affpddl.sim.gif import GifRecorder
     from affpddl.sim.world import SimWorld
 
     planned = plan if plan is not None else _plan(task, timeout=timeout, allow_code=allow_code)

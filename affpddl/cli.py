@@ -567,7 +567,7 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
     still avoids obstacles), so that physics alone decides whether a tool the planner rejects would pass.
     """
     from affpddl.sim.execute import Executor
-    from affpddl.sim.render import GifRecorder
+    from affpddl.sim.gif import GifRecorder
     from affpddl.sim.world import SimWorld
 
     _writable(gif_file, (".gif",), "the run", "'--gif'")

@@ -17,7 +17,8 @@ from PIL import Image, ImageDraw
 from affpddl import exitcodes
 from affpddl.cli import main
 from affpddl.frontend import load
-from affpddl.sim.render import Camera, Label, _place_labels, bounding_boxes, default_camera, render, task_camera
+from affpddl.sim.annotations import _place_labels
+from affpddl.sim.render import Camera, Label, bounding_boxes, default_camera, render, task_camera
 from affpddl.sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parents[1]

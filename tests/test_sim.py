@@ -23,7 +23,8 @@ from affpddl.bt import model as bt  # noqa: E402
 from affpddl.frontend import load  # noqa: E402
 from affpddl.model import scene as sc  # noqa: E402
 from affpddl.semattach.kinematics import RobotModel, boxes_from_scene, pose_matrix  # noqa: E402
-from affpddl.sim.render import Box, Camera, GifRecorder, Label, Point, Segment, render_png  # noqa: E402
+from affpddl.sim.gif import GifRecorder  # noqa: E402
+from affpddl.sim.render import Box, Camera, Label, Point, Segment, render_png  # noqa: E402
 from affpddl.sim.tree_svg import tree_png, tree_svg  # noqa: E402
 from affpddl.sim.world import SimWorld  # noqa: E402
 from perturbation import SEEDS, jitter  # noqa: E402
