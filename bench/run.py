@@ -27,6 +27,9 @@ Rows (all times wall-clock in this one run, on whatever else the machine is doin
   ($AFFPDDL_IPC or ../shared/benchmarks/ipc, read in place).
 - evaluator overhead: the geometric evaluators over the library calls they make (bench/geometry.py's
   `evaluator_rows`: the memo cleared before each call, the recorded calls replayed as the raw side); <= 1.5x.
+- before/after (`--before CHECKOUT`, e.g. an older commit's tree from `git worktree add`): the scenarios' warm
+  plan and whole command, and the classical whole command, by that code and by this checkout's, alternately in
+  this one run; ratios of CPU seconds (`--only-before`: only these rows).
 - classical planning, parsing: bench/classical.py is run with --quick when its --help offers it; bench/parse.py
   likewise (otherwise a pointer to it).
 
@@ -72,7 +75,7 @@ TARGET_EVALUATOR = 1.5
 # (label, module, owner attribute path, kind): inclusive wall time and calls of each while the timers are on
 TIMED = [
     ("load", "affpddl.cli", "load", "function"),
-    ("render", "affpddl.cli", "_render_semantic", "function"),
+    ("render", "affpddl.cli", "_render_api", "function"),
     ("backend", "affpddl.semattach.backend", "GeometricBackend.__init__", "function"),
     ("world", "affpddl.semattach.world", "World.from_scene", "classmethod"),
     ("robot model", "affpddl.semattach.kinematics", "RobotModel.__init__", "function"),
@@ -100,6 +103,7 @@ class Timers:
         self.t: dict[str, float] = defaultdict(float)
         self.n: dict[str, int] = defaultdict(int)
         self.last_plan: list | None = None
+        self.missing: list[str] = []
         self._patched: list = []
 
     def _wrap(self, label: str, fn):
@@ -127,8 +131,13 @@ class Timers:
         for label, module, path, kind in TIMED:
             owner = importlib.import_module(module)
             *outer, attr = path.split(".")
-            for name in outer:
-                owner = getattr(owner, name)
+            try:
+                for name in outer:
+                    owner = getattr(owner, name)
+                getattr(owner, attr)
+            except AttributeError:  # renamed since: that label reads 0, and the run says so
+                self.missing.append(f"{module}.{path}")
+                continue
             original = owner.__dict__[attr] if isinstance(owner, type) else getattr(owner, attr)
             if kind == "classmethod":
                 new = classmethod(self._wrap(label, original.__func__))
@@ -203,15 +212,17 @@ with open(report, "w") as f:
 """
 
 
-def child(cmd: list[str], timeout: float) -> dict:
-    """Run a command in a child: its wall time, exit code, peak resident memory (MiB), stdout and stderr."""
+def child(cmd: list[str], timeout: float, env: dict | None = None, cwd: Path = ROOT) -> dict:
+    """Run a command in a child: its wall time, exit code, peak resident memory (MiB), CPU seconds (its own and
+    its children's), stdout and stderr.  `env`: variables set for it (over this process's); `cwd` its folder
+    (`python -c` and `-m` put it first on sys.path, before PYTHONPATH)."""
     import json
     import signal
 
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err, \
             tempfile.NamedTemporaryFile(suffix=".json") as report:
-        p = subprocess.Popen([sys.executable, "-c", LAUNCHER, report.name] + cmd, stdout=out, stderr=err, cwd=ROOT,
-                             start_new_session=True)
+        p = subprocess.Popen([sys.executable, "-c", LAUNCHER, report.name] + cmd, stdout=out, stderr=err, cwd=cwd,
+                             start_new_session=True, env={**os.environ, **(env or {})})
         try:
             p.wait(timeout)
         except subprocess.TimeoutExpired:
@@ -407,6 +418,95 @@ def simulate_rows(row, work: Path) -> None:
             f"GIF renderer; {kid['wall']:.1f} s wall; exit {d.get('code')})", ratio <= 2.0)
 
 
+# ------------------------------------------------------------------------------------------------ before / after
+WARM_PROBE = r"""
+import contextlib, io, json, sys, time
+from affpddl.cli import main
+report, args = sys.argv[1], sys.argv[2:]
+def once():
+    t, c = time.perf_counter(), time.process_time()
+    with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = main.main(args, prog_name="affpddl", standalone_mode=False)
+        except SystemExit as exc:
+            code = exc.code
+    return {"wall": time.perf_counter() - t, "cpu": time.process_time() - c, "code": code or 0}
+first = once()
+json.dump({"first": first, "warm": once()}, open(report, "w"))
+"""
+
+
+def before_after_rows(row, before: Path, work: Path, limit: float) -> None:
+    """The same commands on the same files run by the code at `before` and by this checkout, alternately in
+    children of this one run (PYTHONPATH picks the code), the less disturbed of two runs each; ratios of CPU
+    seconds (a loaded machine stretches wall time, and the ratio is the point):
+
+    - warm plan: the plan's second run in one process (a fresh backend, the process's memos warm), as the
+      e2e warm rows;
+    - whole command: `python -m affpddl plan` in a fresh process; before with no cache (what it did by default)
+      and with its opt-in --cache-dir filled by a first run, after with its default analysis cache filled;
+    - the classical whole command (blocks, the Sussman anomaly)."""
+    import json
+
+    trees = (("before", before), ("after", ROOT))
+
+    def env(tree: Path) -> dict:
+        return {"PYTHONPATH": str(tree), "AFFPDDL_CACHE_DIR": str(work / f"ba-cache-{tree.name}")}
+
+    for name, tree in trees:  # each child must run the code it is meant to (not a checkout on its path first)
+        ran = child([sys.executable, "-c", "import affpddl; print(affpddl.__file__)"], 60, env(tree), work)["out"]
+        if not Path(ran.strip()).resolve().is_relative_to(tree):
+            raise SystemExit(f"bench: the {name} children import affpddl from {ran.strip()}, not from {tree}")
+
+    def warm(tree: Path, problem: Path) -> dict:
+        report = work / "ba-warm.json"
+        report.unlink(missing_ok=True)
+        args = ["plan", str(DOMAIN), str(problem), "-o", str(work / "ba.xml"), "--timeout", str(limit)]
+        kid = child([sys.executable, "-c", WARM_PROBE, str(report)] + args, 2 * limit + 60, env(tree), work)
+        try:
+            return json.loads(report.read_text())["warm"]
+        except (OSError, ValueError, KeyError):
+            return {"wall": float("nan"), "cpu": float("nan"), "code": kid["code"]}
+
+    def whole(tree: Path, args: list[str]) -> dict:
+        return child([sys.executable, "-m", "affpddl"] + args, limit + 60, env(tree), work)
+
+    def best(runs: list[dict]) -> dict:
+        return min(runs, key=lambda r: (r["cpu"] != r["cpu"], r["cpu"]))
+
+    def ratio_text(b: dict, a: dict) -> str:
+        r = b["cpu"] / a["cpu"] if a["cpu"] > 0 else float("nan")
+        return (f"{r:.2f}x faster ({b['cpu']:.2f} -> {a['cpu']:.2f} s CPU; wall {b['wall']:.2f} -> {a['wall']:.2f} s; "
+                f"exit {b['code']} -> {a['code']})")
+
+    for problem in scenarios():
+        print(f"before/after: {problem.name} ...", file=sys.stderr, flush=True)
+        out = {name: [] for name, _ in trees}
+        for _ in range(2):
+            for name, tree in trees:
+                out[name].append(warm(tree, problem))
+        row(f"before/after, warm plan: {problem.stem}", "report", ratio_text(best(out["before"]), best(out["after"])),
+            None)
+        args = ["plan", str(DOMAIN), str(problem), "-o", str(work / "ba.xml"), "--timeout", str(limit)]
+        cached_before = args + ["--cache-dir", str(work / "ba-cache-dir")]
+        whole(ROOT, args)  # the analysis cache filled (after)
+        whole(before, cached_before)  # its opt-in cache filled (before)
+        runs = {"bare": [], "cached": [], "after": []}
+        for _ in range(2):
+            runs["bare"].append(whole(before, args))
+            runs["cached"].append(whole(before, cached_before))
+            runs["after"].append(whole(ROOT, args))
+        row(f"before/after, whole command: {problem.stem}", "report",
+            ratio_text(best(runs["bare"]), best(runs["after"])) + "; before with its --cache-dir filled: "
+            + ratio_text(best(runs["cached"]), best(runs["after"])).split(" (")[0], None)
+    args = ["plan", str(ROOT / "domains" / "blocks.pddl"), str(ROOT / "problems" / "sussman.pddl"),
+            "-o", str(work / "ba-blocks.xml")]
+    runs = {name: [whole(tree, args) for _ in range(3)] for name, tree in trees}
+    row("before/after, whole command: classical plan (blocks, sussman)", "not slower",
+        ratio_text(best(runs["before"]), best(runs["after"])),
+        best(runs["after"])["cpu"] <= 1.1 * best(runs["before"])["cpu"])
+
+
 # ------------------------------------------------------------------------------------------------ main
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -414,6 +514,10 @@ def main() -> None:
                     help="scaling 40 vs 5 tools, bare-hand evaluator rows only, no classical run, the subprocess "
                          "rows' cause estimated from this process (about 2 minutes)")
     ap.add_argument("--simulate", action="store_true", help="only the import-time and simulate rows")
+    ap.add_argument("--before", type=Path, metavar="CHECKOUT",
+                    help="also run the scenarios' commands with the code of another checkout (an older commit's "
+                         "tree) beside this one's, alternately in this run, and give the ratios")
+    ap.add_argument("--only-before", action="store_true", help="with --before: only the before/after rows")
     ap.add_argument("--child", nargs=3, metavar=("PROBLEM", "LIMIT", "REPORT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -432,6 +536,12 @@ def main() -> None:
 
     limit = PLAN_TIMEOUT["quick" if args.quick else "full"]
     try:
+        if args.before is not None:
+            before_after_rows(row, args.before.resolve(), work, limit)
+            if args.only_before:
+                shutil.rmtree(work, ignore_errors=True)
+                print_table(table, notes, args.quick, start)
+                return
         # start-up: what a child pays before planning anything
         print("start-up and imports ...", file=sys.stderr, flush=True)
         import_rows(row)
@@ -454,6 +564,8 @@ def main() -> None:
                 f"library calls this short: {geometry.EVALUATOR_CALLS.get(name, '?')}")
 
         with Timers() as timers:
+            if timers.missing:
+                notes.append("not timed (no such function in this code): " + ", ".join(timers.missing))
             # end to end, per scenario
             for problem in scenarios():
                 print(f"{problem.name} ...", file=sys.stderr, flush=True)

@@ -28,6 +28,7 @@ class ToolSections:
         self.e1 = e1 / np.linalg.norm(e1)
         self.e2 = cross3(self.d, self.e1)
         self._sec: dict = {}
+        self._widths: dict = {}  # (s, c's bytes, dirs) -> widths' answer: judging asks the same few many times
 
     def section(self, s: float) -> np.ndarray:
         """3D points of the mesh's section at axis coordinate s (clamped 0.5 mm inside the tool)."""
@@ -52,7 +53,15 @@ class ToolSections:
         return self.d * s + mid[0] * self.e1 + mid[1] * self.e2
 
     def widths(self, s: float, c: np.ndarray, dirs: int = 36):
-        """(thinnest extent, its lateral direction, largest extent) of the section at s."""
+        """(thinnest extent, its lateral direction, largest extent) of the section at s.  Memoised on the exact
+        arguments (the same answer, a fresh direction array each call)."""
+        key = (float(s), np.asarray(c, dtype=float).tobytes(), int(dirs))
+        hit = self._widths.get(key)
+        if hit is None:
+            hit = self._widths[key] = self._widths_of(s, c, dirs)
+        return hit[0], hit[1].copy(), hit[2]
+
+    def _widths_of(self, s: float, c: np.ndarray, dirs: int):
         P = self.section(s)
         if len(P) == 0:
             return 0.0, self.e1, 0.0

@@ -95,7 +95,12 @@ class ToolUse:
 
     def _proto_key(self, mode: str, targets=None) -> tuple:
         targets = self.prototype_targets(mode) if targets is None else targets
-        return ("proto", mode, tuple(tuple(np.round(T, 4).ravel()) for ts in targets for T in ts))
+        known = self._memo.get(("proto-key", mode))  # the key of the memoised targets list, built once
+        if known is not None and known[0] is targets:
+            return known[1]
+        key = ("proto", mode, tuple(tuple(np.round(T, 4).ravel()) for ts in targets for T in ts))
+        self._memo[("proto-key", mode)] = (targets, key)
+        return key
 
     def _body_pieces(self) -> tuple[str, ...]:
         return tuple(self.robot.geom.geometryObjects[gid].name for body in self.world.bodies
