@@ -52,10 +52,11 @@ class Hand:
         key = (tool, id(grasp))
         if key == self._key:
             return
-        self.robot.detach()
-        if grasp is not None and self.collisions:
+        if grasp is not None and self.collisions:  # attach replaces what was held
             T = grasp.T_tool_in_gripper
             self.robot.attach([(shape, T @ local) for shape, local in self.world.solids[tool].pieces], name="held")
+        else:
+            self.robot.detach()
         self.tool, self.grasp, self._key = (tool if grasp is not None else None), grasp, key
 
     def empty(self) -> None:

@@ -308,8 +308,9 @@ class RobotModel:
 
     def attach(self, pieces: Sequence[tuple[object, np.ndarray]], name: str = "tool") -> None:
         """Attach rigid geometry to the end effector (a held tool): coal shapes at 4x4 placements in the
-        end-effector frame.  It moves with the arm and is checked against every obstacle (not the arm)."""
-        self.detach()
+        end-effector frame.  It moves with the arm and is checked against every obstacle (not the arm).  What was
+        attached before is replaced (the collision model rebuilt once)."""
+        self._remove_attached()
         frame = self.model.frames[self.ee_frame]
         jMf = frame.placement.homogeneous
         for k, (shape, placement) in enumerate(pieces):
@@ -328,11 +329,14 @@ class RobotModel:
     def detach(self) -> None:
         if not self._attached:
             return
+        self._remove_attached()
+        self.geometry_version += 1
+        self._rebuild()
+
+    def _remove_attached(self) -> None:
         for gid in sorted(self._attached, reverse=True):
             self.geom.removeGeometryObject(self.geom.geometryObjects[gid].name)
         self._attached = []
-        self.geometry_version += 1
-        self._rebuild()
 
     def _moving(self, gid: int) -> bool:
         return self.geom.geometryObjects[gid].parentJoint != 0
