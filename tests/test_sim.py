@@ -20,7 +20,8 @@ from affpddl.bt import model as bt
 from affpddl.frontend import load
 from affpddl.model import scene as sc
 from affpddl.semattach.kinematics import RobotModel, boxes_from_scene, pose_matrix
-from affpddl.sim.render import Box, Camera, GifRecorder, Label, Point, Segment, render_png
+from affpddl.sim.gif import GifRecorder
+from affpddl.sim.render import Box, Camera, Label, Point, Segment, render_png
 from affpddl.sim.tree_svg import tree_png, tree_svg
 from affpddl.sim.world import SimWorld
 from perturbation import SEEDS, jitter
