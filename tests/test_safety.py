@@ -295,7 +295,7 @@ def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain,
     # The files are read before the search (the scene's geometry when the backend is built); the
     # limit only bounds the test's time (exit 3 is fine).  The analysis cache is a fresh folder of this test's.
     cache_dir = (tmp_path / "analysis-cache").resolve()
-    limit = ["--timeout", "10"] if command == "plan" else []
+    limit = ["--timeout", "60"] if command == "plan" else []  # far above a plan's few seconds, even on a loaded machine
     flags = ["--no-cache"] if no_cache else []
     report, proc = run_cli(tmp_path, command, domain, problem, *limit, *flags, audit=True,
                            env={"AFFPDDL_CACHE_DIR": str(cache_dir)})
