@@ -537,3 +537,23 @@ def map_leaves(tree: Tree, fn) -> Tree:
         else:
             done[id(node)] = Inverter(kids[0], node.name)
     return Tree(done[id(tree.root)], tree.id)
+
+
+def map_leaf_instances(tree: Tree, fn) -> Tree:
+    """The tree with each leaf *occurrence* replaced by `fn(leaf)`, called once per place a leaf occupies, in
+    `iter_nodes`' order (`map_leaves` calls it once per distinct leaf object); iterative."""
+    order = list(iter_nodes(tree))
+    replaced = iter([fn(n) for n in order if isinstance(n, LEAVES)][::-1])
+    built: list[Node] = []
+    for node in reversed(order):
+        if isinstance(node, LEAVES):
+            built.append(next(replaced))
+            continue
+        kids = [built.pop() for _ in children(node)]
+        if isinstance(node, (Sequence, Fallback)):
+            built.append(type(node)(kids, node.reactive, node.name))
+        elif isinstance(node, RetryUntilSuccessful):
+            built.append(RetryUntilSuccessful(kids[0], node.num_attempts, node.name))
+        else:
+            built.append(Inverter(kids[0], node.name))
+    return Tree(built[0], tree.id)
