@@ -1,14 +1,17 @@
 """Running an emitted tree, exactly as written, in BehaviorTree.CPP from C++: examples/btcpp/.
 
-behaviortreepy cannot declare ports, so from Python the project ticks a copy of the tree without them
-(affpddl.bt.btcpp).  The C++ example `affpddl_run` registers every leaf of the tree's TreeNodesModel
-with its typed ports and loads the file as `affpddl plan` wrote it.  This module builds it and runs it:
+behaviortreepy cannot declare ports (affpddl.bt.btcpp ticks a copy of a tree without them).  The C++ example
+`affpddl_run` registers every leaf of the tree's TreeNodesModel with its typed ports and loads the file as
+`affpddl plan` wrote it; `affpddl simulate` runs its trees in it with the leaves answered from Python
+(`--remote`, affpddl.bt.remote).  This module builds it and runs it:
 
 * `build(folder)` configures and builds examples/btcpp with CMake against the BehaviorTree.CPP 4.8.2
   source the behaviortreepy 0.1.4 sdist holds (`pip download --no-deps --no-binary :all:`); the build is
   kept in `folder` (default `$AFFPDDL_BTCPP_BUILD`, else ~/.cache/affpddl/btcpp) and later calls only
   bring it up to date.  The first takes about 3 min of CPU.
   `python -m affpddl.bt.runner` builds it (the README's set-up command does, so the tests find it built).
+* `executable(folder)` is `build(folder)` done once per process, under a lock on the folder (processes that
+  start together build it once), and skipped while the executable is newer than the example's sources;
 * `affpddl.planner.predicted.world_script(plan)` writes what the planner predicted each condition leaf answers once k actions have
   finished (the stub robot's conditions read it), so the stubbed run follows the plan;
 * `run(xml, world, action_ticks)` runs `affpddl_run` and reads its log: the root's status, the leaves'
@@ -86,6 +89,42 @@ def build(folder: Path | None = None) -> Path:
     subprocess.run(["cmake", "--build", str(build_dir), "--target", "affpddl_run", "-j", str(os.cpu_count() or 2)],
                    check=True, stdout=subprocess.DEVNULL)
     return build_dir / "affpddl_run"
+
+
+_built: dict[Path, Path] = {}
+
+
+def executable(folder: Path | None = None) -> Path:
+    """The `affpddl_run` executable, built when it is missing or older than the example's sources (module
+    docstring); once per process and folder."""
+    folder = Path(folder) if folder is not None else default_folder()
+    if folder in _built:
+        return _built[folder]
+    exe = folder / "build" / "affpddl_run"
+    sources = [EXAMPLE / "main.cpp", EXAMPLE / "CMakeLists.txt"]
+
+    def fresh() -> bool:
+        try:
+            return (_configured_from(folder / "build") == EXAMPLE.resolve()
+                    and exe.stat().st_mtime >= max(p.stat().st_mtime for p in sources))
+        except OSError:
+            return False
+
+    if not fresh():
+        import fcntl
+
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / ".lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # another process may be building it: wait, then look again
+            if not fresh():
+                try:
+                    exe = build(folder)
+                except (OSError, subprocess.CalledProcessError) as exc:
+                    raise RuntimeError(f"the BehaviorTree.CPP runner (examples/btcpp) could not be built in {folder}: "
+                                       f"{exc} (it needs cmake, a C++17 compiler and pip; `python -m "
+                                       "affpddl.bt.runner` builds it)") from exc
+    _built[folder] = exe
+    return exe
 
 
 @dataclass

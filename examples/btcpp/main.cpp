@@ -1,6 +1,6 @@
 // affpddl_run: run a tree `affpddl plan` wrote, as a robot's executor would (docs/nodes.md is the contract).
 //
-//   affpddl_run TREE.xml [--world WORLD.txt] [--action-ticks N] [--max-ticks N] [--groot PORT]
+//   affpddl_run TREE.xml [--world WORLD.txt] [--action-ticks N] [--max-ticks N] [--groot PORT] [--remote]
 //
 // Every leaf of the tree's <TreeNodesModel> is registered with its ports as declared there (type
 // affpddl::Pose / affpddl::PoseList / std::string), so BehaviorTree.CPP loads the XML exactly as written,
@@ -10,6 +10,19 @@
 // file when one is given (lines `K ID port=value ... -> 0|1`: the truth of that condition once K actions
 // have finished; the last K known at or before the present one is used), else true.  A real robot
 // implements RobotInterface with its motion stack instead.
+//
+// --remote: the leaves are a RemoteRobot instead, which asks the process at the other end of stdin/stdout
+// (affpddl.bt.remote: `affpddl simulate` runs its PyBullet leaves this way).  One request per line, each
+// answered by one line on stdin:
+//   `check UID ID port=value ...`   -> `1` | `0`
+//   `start UID ID port=value ...`   -> `RUNNING` | `SUCCESS` | `FAILURE`
+//   `running UID ID`                -> `RUNNING` | `SUCCESS` | `FAILURE`
+//   `halt UID ID`                   -> `ok`
+//   `tick T STATUS` (after each tick, the root's status) -> `go` | `stop`
+// UID is the node instance's number in the tree (BT.CPP's UID()); every port of the leaf is sent as BT.CPP
+// read it: a string port as written, a pose (list) as the numbers BT.CPP parsed (%.17g, `;` between numbers,
+// `|` between poses); `%`, space, newline and carriage return in a value are sent as %25, %20, %0A, %0D.
+// The last line is `status: STATUS`.
 //
 // Output, one line per event: `tick T: start ID`, `tick T: ID port = x y z qx qy qz qw` (%.17g),
 // `tick T: done ID`, `tick T: halted ID`, `tick T: ID -> SUCCESS|FAILURE`; at the end `status: SUCCESS`.
@@ -89,11 +102,14 @@ class RobotInterface
 {
 public:
   virtual ~RobotInterface() = default;
-  virtual void start(const std::string& id, const std::map<std::string, std::string>& names,
+  // `uid`: the node instance (two leaves with the same ID and ports are two instances)
+  virtual BT::NodeStatus start(int uid, const std::string& id, const std::map<std::string, std::string>& names,
+                               const std::map<std::string, PoseList>& poses) = 0;  // RUNNING, SUCCESS or FAILURE
+  virtual BT::NodeStatus poll(int uid, const std::string& id) = 0;  // RUNNING, SUCCESS or FAILURE
+  virtual void cancel(int uid, const std::string& id) = 0;
+  virtual bool check(int uid, const std::string& id, const std::map<std::string, std::string>& names,
                      const std::map<std::string, PoseList>& poses) = 0;
-  virtual BT::NodeStatus poll(const std::string& id) = 0;  // RUNNING, SUCCESS or FAILURE
-  virtual void cancel(const std::string& id) = 0;
-  virtual bool check(const std::string& id, const std::map<std::string, std::string>& names) = 0;
+  virtual bool ticked(BT::NodeStatus) { return true; }  // after each tick: false stops the run
 };
 
 int tick_number = 0;
@@ -138,8 +154,8 @@ public:
     has_world_ = true;
   }
 
-  void start(const std::string& id, const std::map<std::string, std::string>& names,
-             const std::map<std::string, PoseList>& poses) override
+  BT::NodeStatus start(int, const std::string& id, const std::map<std::string, std::string>& names,
+                       const std::map<std::string, PoseList>& poses) override
   {
     std::printf("tick %d: start %s", tick_number, id.c_str());
     for(const auto& [k, v] : names)
@@ -157,9 +173,10 @@ public:
       }
     }
     remaining_ = action_ticks_;
+    return BT::NodeStatus::RUNNING;
   }
 
-  BT::NodeStatus poll(const std::string& id) override
+  BT::NodeStatus poll(int, const std::string& id) override
   {
     if(--remaining_ > 0)
     {
@@ -170,12 +187,13 @@ public:
     return BT::NodeStatus::SUCCESS;
   }
 
-  void cancel(const std::string& id) override
+  void cancel(int, const std::string& id) override
   {
     std::printf("tick %d: halted %s\n", tick_number, id.c_str());
   }
 
-  bool check(const std::string& id, const std::map<std::string, std::string>& names) override
+  bool check(int, const std::string& id, const std::map<std::string, std::string>& names,
+             const std::map<std::string, PoseList>&) override
   {
     bool value = true;
     if(has_world_)
@@ -205,6 +223,113 @@ private:
   int done_ = 0;  // actions finished so far
   bool has_world_ = false;
   std::map<std::string, std::map<int, bool>> world_;  // "ID port=value ..." -> actions done -> truth
+};
+
+// A value as one word of the remote protocol: %, space, newline and carriage return escaped.
+std::string escaped(const std::string& value)
+{
+  std::string out;
+  for(char c : value)
+  {
+    if(c == '%')
+      out += "%25";
+    else if(c == ' ')
+      out += "%20";
+    else if(c == '\n')
+      out += "%0A";
+    else if(c == '\r')
+      out += "%0D";
+    else
+      out += c;
+  }
+  return out;
+}
+
+std::string pose_words(const PoseList& list)
+{
+  std::string out;
+  char buffer[32];
+  for(size_t i = 0; i < list.size(); i++)
+  {
+    const Pose& p = list[i];
+    const double v[7] = { p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw };
+    if(i > 0)
+      out += "|";
+    for(int k = 0; k < 7; k++)
+    {
+      std::snprintf(buffer, sizeof(buffer), "%.17g", v[k]);
+      out += (k > 0 ? ";" : "") + std::string(buffer);
+    }
+  }
+  return out;
+}
+
+// The leaves answered by the process at the other end of stdin/stdout (the protocol is in the header).
+class RemoteRobot : public RobotInterface
+{
+public:
+  BT::NodeStatus start(int uid, const std::string& id, const std::map<std::string, std::string>& names,
+                       const std::map<std::string, PoseList>& poses) override
+  {
+    return status(ask("start", uid, id, ports(names, poses)));
+  }
+  BT::NodeStatus poll(int uid, const std::string& id) override
+  {
+    return status(ask("running", uid, id, ""));
+  }
+  void cancel(int uid, const std::string& id) override
+  {
+    ask("halt", uid, id, "");
+  }
+  bool check(int uid, const std::string& id, const std::map<std::string, std::string>& names,
+             const std::map<std::string, PoseList>& poses) override
+  {
+    const std::string answer = ask("check", uid, id, ports(names, poses));
+    if(answer != "0" && answer != "1")
+      throw BT::RuntimeError("remote: a check is answered 0 or 1, not: ", answer);
+    return answer == "1";
+  }
+  bool ticked(BT::NodeStatus root) override
+  {
+    std::printf("tick %d %s\n", tick_number, BT::toStr(root).c_str());
+    std::fflush(stdout);
+    return reply() == "go";
+  }
+
+private:
+  static std::string ports(const std::map<std::string, std::string>& names,
+                           const std::map<std::string, PoseList>& poses)
+  {
+    std::string out;
+    for(const auto& [k, v] : names)
+      out += " " + k + "=" + escaped(v);
+    for(const auto& [k, list] : poses)
+      out += " " + k + "=" + pose_words(list);
+    return out;
+  }
+  static std::string reply()
+  {
+    std::string line;
+    if(!std::getline(std::cin, line))
+      throw BT::RuntimeError("remote: the controller closed the pipe");
+    return line;
+  }
+  static std::string ask(const char* what, int uid, const std::string& id, const std::string& rest)
+  {
+    std::printf("%s %d %s%s\n", what, uid, id.c_str(), rest.c_str());
+    std::fflush(stdout);
+    return reply();
+  }
+  static BT::NodeStatus status(const std::string& answer)
+  {
+    if(answer == "RUNNING")
+      return BT::NodeStatus::RUNNING;
+    if(answer == "SUCCESS")
+      return BT::NodeStatus::SUCCESS;
+    if(answer == "FAILURE")
+      return BT::NodeStatus::FAILURE;
+    throw BT::RuntimeError("remote: an action is answered RUNNING, SUCCESS or FAILURE, not: ", answer);
+  }
 };
 
 // The ports of a leaf: names as strings, poses parsed (a single pose is a list of one).
@@ -256,16 +381,15 @@ public:
     std::map<std::string, std::string> names;
     std::map<std::string, PoseList> poses;
     read_ports(*this, model_, names, poses);
-    robot_.start(model_.id, names, poses);
-    return BT::NodeStatus::RUNNING;
+    return robot_.start(UID(), model_.id, names, poses);
   }
   BT::NodeStatus onRunning() override
   {
-    return robot_.poll(model_.id);
+    return robot_.poll(UID(), model_.id);
   }
   void onHalted() override
   {
-    robot_.cancel(model_.id);
+    robot_.cancel(UID(), model_.id);
   }
 
 private:
@@ -286,7 +410,7 @@ public:
     std::map<std::string, std::string> names;
     std::map<std::string, PoseList> poses;
     read_ports(*this, model_, names, poses);
-    return robot_.check(model_.id, names) ? BT::NodeStatus::SUCCESS : BT::NodeStatus::FAILURE;
+    return robot_.check(UID(), model_.id, names, poses) ? BT::NodeStatus::SUCCESS : BT::NodeStatus::FAILURE;
   }
 
 private:
@@ -331,6 +455,7 @@ int main(int argc, char** argv)
   using namespace affpddl;
   std::string tree_file, world_file;
   int action_ticks = 3, max_ticks = 2000, groot_port = 0;
+  bool remote = false;
   for(int i = 1; i < argc; i++)
   {
     std::string arg = argv[i];
@@ -350,17 +475,19 @@ int main(int argc, char** argv)
       max_ticks = std::stoi(next());
     else if(arg == "--groot")
       groot_port = std::stoi(next());
+    else if(arg == "--remote")
+      remote = true;
     else if(tree_file.empty())
       tree_file = arg;
     else
     {
-      std::cerr << "usage: affpddl_run TREE.xml [--world FILE] [--action-ticks N] [--max-ticks N] [--groot PORT]\n";
+      std::cerr << "usage: affpddl_run TREE.xml [--world FILE] [--action-ticks N] [--max-ticks N] [--groot PORT] [--remote]\n";
       return 2;
     }
   }
   if(tree_file.empty() || action_ticks < 1)
   {
-    std::cerr << "usage: affpddl_run TREE.xml [--world FILE] [--action-ticks N] [--max-ticks N] [--groot PORT]\n";
+    std::cerr << "usage: affpddl_run TREE.xml [--world FILE] [--action-ticks N] [--max-ticks N] [--groot PORT] [--remote]\n";
     return 2;
   }
   try
@@ -375,7 +502,12 @@ int main(int argc, char** argv)
     buffer << in.rdbuf();
     const std::string text = buffer.str();
 
-    StubRobot robot(action_ticks, world_file);
+    std::unique_ptr<RobotInterface> robot_owner;
+    if(remote)
+      robot_owner = std::make_unique<RemoteRobot>();
+    else
+      robot_owner = std::make_unique<StubRobot>(action_ticks, world_file);
+    RobotInterface& robot = *robot_owner;
     static std::vector<NodeModel> models;  // referenced by the nodes for the program's life
     models = read_models(text);
     BT::BehaviorTreeFactory factory;
@@ -425,6 +557,10 @@ int main(int argc, char** argv)
     for(tick_number = 0; tick_number < max_ticks && status == BT::NodeStatus::RUNNING; tick_number++)
     {
       status = tree.tickExactlyOnce();
+      if(!robot.ticked(status))
+      {
+        break;
+      }
     }
     tree.haltTree();
     std::printf("status: %s\n", BT::toStr(status).c_str());
