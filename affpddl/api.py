@@ -230,7 +230,7 @@ def simulate(task: Task, *, plan: Plan | None = None, gif: str | Path | None = N
         executor = Executor(task.domain, task.problem, planned.backend.builtin, sim, timeout=timeout)
         recorder = GifRecorder(sim, str(gif)) if gif else None
         try:
-            return executor.execute(replans=replans, first=planned.result)
+            return executor.execute(replans=replans, first=planned)
         finally:
             if recorder is not None:
                 recorder.save()

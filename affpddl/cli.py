@@ -561,10 +561,11 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
 
     Physics is on: the arm follows collision-free IK waypoints, a grasped tool is attached to the gripper,
     bodies move only when something touches them.  When the tree fails, the task is planned again from the
-    observed state and the new tree run.  Prints each goal condition and whether it holds at the end.
-    Exit 0 when every goal holds, 1 when not (or when no plan exists), 3 on a limit.
-    --ignore-collisions is a diagnostic: plan and move as if a held tool had no collision geometry (the arm
-    still avoids obstacles), so that physics alone decides whether a tool the planner rejects would pass.
+    observed state (a tool in the hand first put back) and the new tree run.  Prints each goal condition and whether it holds at the end.
+    Exit 0 when every goal holds, 1 when not (or when no plan exists), 3 on a limit (the first plan's or a
+    re-plan's).  --ignore-collisions is a diagnostic: plan and move as if a held tool had no collision
+    geometry (the arm still avoids obstacles), so that physics alone decides whether a tool the planner
+    rejects would pass.
     """
     from affpddl.sim.execute import Executor
     from affpddl.sim.render import GifRecorder
@@ -596,7 +597,7 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
         executor = _captioned(Executor, recorder)(task.domain, task.problem, backend, sim, timeout=timeout)
         _stage("simulating", lambda: f"{sim.time:.1f} s simulated")
         try:
-            outcome = executor.execute(replans=replans, first=plan.result)
+            outcome = executor.execute(replans=replans, first=plan)
         finally:
             if recorder is not None:
                 _stage("writing the GIF")
@@ -612,7 +613,7 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
         click.echo(f"wrote {gif_file}", err=True)
     click.echo("success" if outcome.success else f"failure: {outcome.reason}")
     if not outcome.success:
-        raise _Exit(exitcodes.NO_PLAN)
+        raise _Exit(exitcodes.LIMIT if outcome.limit else exitcodes.NO_PLAN)
 
 
 def _captioned(executor_class, recorder):

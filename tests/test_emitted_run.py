@@ -10,16 +10,22 @@ state the planner predicted before it (affpddl.planner.ports), so the same groun
 from __future__ import annotations
 
 import random
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from test_bt_btcpp import _random_action, _random_condition, _random_node
 from test_scenarios import emitted
 
+import affpddl
 from affpddl.bt import model as bt
 from affpddl.bt import remote, runner, tick
 from affpddl.bt.xml import to_xml
 from affpddl.planner import ports
+
+ROOT = Path(__file__).resolve().parents[1]
+
 
 @pytest.fixture(scope="module")
 def exe():
@@ -124,3 +130,32 @@ def test_the_leaves_get_the_planners_numbers_from_btcpp(exe, name):
 
 def _is_pose(value: str) -> bool:
     return value.count(";") >= 6
+
+
+def test_simulate_runs_the_xml_plan_writes(monkeypatch):
+    """`affpddl.simulate` hands BT.CPP `Plan.xml()` itself, and its push leaf reads the stroke from its ports."""
+    task = affpddl.load(ROOT / "domains" / "tooluse.pddl", ROOT / "problems" / "push-screwdriver.pddl")
+    plan = affpddl.plan(task)
+    run = remote.run_emitted
+    seen = []
+
+    def spy(xml_text, condition_fn, action_fn, state, max_ticks=1000, **options):
+        seen.append(xml_text)
+        return run(xml_text, condition_fn, action_fn, state, max_ticks, **options)
+
+    from affpddl.sim import execute
+
+    monkeypatch.setattr(execute, "run_emitted", spy)
+    read = []
+    port_pose = execute.Executor.port_pose
+
+    def watched(self, name):
+        value = port_pose(self, name)
+        read.append((name, value is not None))
+        return value
+
+    monkeypatch.setattr(execute.Executor, "port_pose", watched)
+    outcome = affpddl.simulate(task, plan=plan, replans=0)
+    assert seen and seen[0] == plan.xml()
+    assert ("stroke", True) in read and ("contact_in_gripper", True) in read
+    assert outcome.runs[0].executed == ["augment", "push"], outcome.reason

@@ -324,16 +324,17 @@ def test_the_held_tool_keeps_its_grasp_in_the_model_when_the_can_moves():
 
 def test_a_failing_tree_is_re_expanded_from_the_observed_state(monkeypatch):
     """pull-skillet, the can pushed 16 cm deeper into the channel once the skillet is in the hand: the pan no
-    longer reaches behind it and the tree fails (its only way to a hook, Augment, needs an empty hand); the task
-    is planned again from the observed state — the skillet in the hand, the can where the simulator has it —
-    and (no tool of the scene reaching that far) that planning says so."""
+    longer reaches behind it and the tree fails (its only way to a hook, Augment, needs an empty hand); the
+    skillet is put back (the executor re-plans from an empty hand, `Executor.put_down`), the task is planned
+    again from the observed state — the hand empty, the can where the simulator has it — and (no tool of the
+    scene reaching that far) that planning says so."""
     scene = planned("pull-skillet")[0].problem.scene
     x0, y0 = scene.bodies["can"].pose.position[:2]
     outcome, starts, can = _execute_with_the_can_moved_to(x0 + 0.16, y0, monkeypatch, name="pull-skillet")
     assert outcome.runs[0].status == "FAILURE" and outcome.runs[0].executed == ["augment"]
     assert starts, "no re-expansion from an observed state"
     observed = starts[0]
-    assert observed.value("fetch", "eeconfig") == "skillet" and observed.value("skillet", "boundedness") == "true"
+    assert observed.value("skillet", "boundedness") == "false" and observed.value("fetch", "boundedness") == "false"
     assert observed.value("can", "pose") is None  # the can's pose is the simulator's, not a symbolic one
     assert not outcome.success and outcome.reason.startswith("re-planning found no plan")
     assert abs(can[0, 3] - (x0 + 0.16)) < 0.01  # nothing touched it

@@ -12,7 +12,8 @@ characters in a name), and no TreeNodesModel (BT.CPP does not need one; it
 would load -- it ignores the model of a registered leaf).  Each custom ID is
 registered once; the callback finds the leaf, ports and link included, by the
 node's name.  (The file itself, ports included, is run from C++ by
-examples/btcpp -- affpddl.bt.runner -- which declares every port.)
+examples/btcpp -- affpddl.bt.runner -- which declares every port; `affpddl simulate` runs
+its trees so, the leaves answered from Python: affpddl.bt.remote.)
 
 `run_in_btcpp` has `tick.run`'s signature and result: conditions are
 SimpleConditions calling `condition_fn(leaf, state)`; actions are

@@ -1,8 +1,16 @@
 """Executing a planned tree in simulation: BehaviorTree.CPP ticks it, PyBullet moves.
 
 `execute(task, backend, sim)` plans the task (Algorithm 2, the same call as
-`affpddl plan`), runs the tree in BehaviorTree.CPP (affpddl.bt.btcpp), and
-implements its leaves against the simulated world:
+`affpddl plan`), runs the tree exactly as `affpddl plan` writes it -- the same
+XML, ports and numbers included -- in BehaviorTree.CPP (the C++ runner of
+examples/btcpp, its leaves answered from here: affpddl.bt.remote), and
+implements its leaves against the simulated world.  A leaf knows only what
+BT.CPP hands it: its ID and its ports.  Its arguments are the ports named after
+the PDDL parameters; a sampled pose is known by its declared name and the
+numbers of its `<param>_pose` port; the motions start from the numbers the
+planner computed for that leaf (affpddl.planner.ports: the stroke's end and the
+contact in the gripper of a push or pull, the grasp of a pick, the tool in the
+gripper of a tool grasp), never from the action's name evaluated again:
 
 - a condition is the domain's predicate evaluated by the geometric backend in
   the *observed* state: the symbolic facts and held objects the executed
@@ -39,8 +47,12 @@ checking it against anything, and physics alone decides whether it passes
 
 When the tree fails (a condition found false, an action that could not be
 carried out), the task is planned again from the observed state and the new
-tree run (BehaviorTree.CPP cannot edit a built tree), up to `replans` times.
-Success means the goal conditions hold in the final simulated state.
+tree run (BehaviorTree.CPP cannot edit a built tree), up to `replans` times:
+a body the hand closed on in a failed action is let go at once (the state
+does not have it held), a tool in the hand is put back before the re-plan
+(`Executor.put_down`), and a re-plan that reaches its limit ends the run as
+a limit (`ExecutionResult.limit`), never as an exception.  Success means the
+goal conditions hold in the final simulated state.
 
 The leaves live in modules of their own: affpddl.sim.taking (the arm's moves, reaching, grasping a tool, picking
 up and releasing) and affpddl.sim.strokes (pushes and pulls); this module runs the trees and re-plans.
@@ -50,15 +62,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from affpddl.bt import contract
 from affpddl.bt import model as btm
-from affpddl.bt.btcpp import run_in_btcpp
+from affpddl.bt.remote import run_emitted
+from affpddl.bt.xml import to_xml
 from affpddl.model import model as m
 from affpddl.planner.expansion import Act, Expander
+from affpddl.planner.regression import SearchLimit
 from affpddl.model.state import State
 from affpddl.semattach.backend import GeometricBackend
+from affpddl.semattach.motions import ENGAGE_GAP
 from affpddl.semattach.contract import BOUNDEDNESS, POSE, PULL, PUSH
+from affpddl.planner import ports as numbers
 from affpddl.sim.strokes import Stroking
-from affpddl.sim.taking import Taking
+from affpddl.sim.taking import RETREAT, Taking
 
 FALSE = "false"  # the boundedness of a body nobody holds, and of an empty hand
 
@@ -80,6 +99,7 @@ class ExecutionResult:
     goals: list[tuple[str, bool]]  # each goal condition and whether it holds at the end
     runs: list[Run]
     reason: str = ""
+    limit: bool = False  # a re-plan reached its limit (time or expansions)
 
 
 class Executor(Stroking, Taking):
@@ -105,6 +125,24 @@ class Executor(Stroking, Taking):
         cond_ids, act_ids = btm.leaf_ids([p.name for p in domain.predicates.values()], [a.name for a in domain.actions])
         self.predicate_of = {v: k for k, v in cond_ids.items()}
         self.action_of = {v: k for k, v in act_ids.items()}
+        self.params_of = {cond_ids[p.name]: btm.port_names([x.name for x in p.params])
+                          for p in domain.predicates.values()}
+        self.params_of.update({act_ids[a.name]: btm.port_names([x.name for x in a.params]) for a in domain.actions})
+        self.specs = contract.node_specs(domain)
+        self.leaf_ports: dict[str, str] = {}  # the running action's ports, as BT.CPP read them
+
+    # ------------------------------------------------------------ leaves --
+    def arguments(self, leaf: btm.Leaf) -> tuple[str, ...]:
+        """The leaf's PDDL arguments: its ports named after the parameters.  A sampled pose's declared name is
+        made known to the backend with the numbers of its `<param>_pose` port."""
+        ports = dict(leaf.ports)
+        names = self.params_of[leaf.id]
+        for n in names:
+            pose = ports.get(f"{n}_pose")
+            where = ports.get(n)
+            if pose is not None and where is not None and where not in self.backend.world.regions:
+                self.backend.sampled[where] = _matrix(numbers.parse_pose(pose))
+        return tuple(ports[n] for n in names)
 
     # ---------------------------------------------------------- the state --
     def observed(self, state: State) -> State:
@@ -120,15 +158,37 @@ class Executor(Stroking, Taking):
             observed = observed.with_values({(believed, BOUNDEDNESS): FALSE, (robot, BOUNDEDNESS): FALSE})
         return observed
 
+    def _let_go_unplanned(self, state: State) -> None:
+        """After a failed action: a body the hand closed on although the state does not have it held (a grasp
+        made, then the lift that ends the action failed) is let go where it is, so that the hand is what the
+        state says (empty) when the tree goes on or the task is planned again -- else a re-plan would take it
+        again with the hand already closed on it."""
+        held = self.sim.held()
+        if held is None or self.backend.held_tool(self.backend.robot_name, self.observed(state)) == held:
+            return
+        self.sim.detach()
+        self.grasps.pop(held, None)
+        self.backend.pinned.pop(held, None)
+        self.sim.settle(0.5)
+        back = self.sim.gripper_pose().copy()
+        back[:3, 3] -= back[:3, 0] * RETREAT
+        back[2, 3] += 0.05
+        self.line(back, check=False)  # the open hand backs off the body (as a release does)
+
     # ------------------------------------------------------------ actions --
     def run_action(self, leaf: btm.Action, state: State, following: str | None) -> State | None:
         name = self.action_of[leaf.id]
         action = next(a for a in self.domain.actions if a.name == name)
-        args = tuple(v for _, v in leaf.ports)
+        args = self.arguments(leaf)
         binding = dict(zip((p.name.lower() for p in action.params), args))
         obs = self.observed(state)
-        ok = self._perform(name, binding, obs, following)
+        self.leaf_ports = dict(leaf.ports)
+        try:
+            ok = self._perform(name, binding, obs, following)
+        finally:
+            self.leaf_ports = {}
         if not ok:
+            self._let_go_unplanned(state)
             return None
         self.executed_count += 1
         new = self.model.apply(Act(action, args, 0), state)
@@ -163,20 +223,84 @@ class Executor(Stroking, Taking):
         if motion in (PUSH, PULL) and bodies and target is not None:
             return self.stroke(bodies[0], target, state, motion)
         if motion == "tool" and bodies:
-            return self.grasp_tool(bodies[0], state, self.motion_of(following) if following else None)
+            return self.grasp_tool(bodies[0], state, self._grasp_mode(bodies[0], state, following))
         if motion == "pick" and bodies:
             return self.pick(bodies[0], state)
         if motion == "release" and bodies:
             return self.release(bodies[0], state)
         return False
 
+    def port_pose(self, name: str):
+        """The running action's pose port `name` as a 4x4 matrix (a pose list: its poses), or None."""
+        text = self.leaf_ports.get(name)
+        if not text:
+            return None
+        poses = [_matrix(p) for p in numbers.parse_poses(text)]
+        return poses if "|" in text else poses[0]
+
+    def _grasp_mode(self, tool: str, state: State, following: str | None) -> str | None:
+        """The mode of the grasp the tool is taken with: the held grasp whose tool-in-gripper transform is the
+        leaf's `tool_in_gripper` port, else the grasp for the motion of the action that follows."""
+        T = self.port_pose("tool_in_gripper")
+        held = self.backend.tool_in_hand(tool, state) if T is not None else None
+        for mode, g in (held.grasps.items() if held is not None else ()):
+            if np.allclose(g.T_tool_in_gripper, T, atol=1e-6):
+                return mode
+        return self.motion_of(following) if following else None
+
+    def _matched_stroke(self, body: str, target: str, state: State, mode: str, start, goal):
+        """The stroke the planner checked, from the leaf's ports: its end (the last pose of `stroke`, the
+        engage gap taken off) and the contact in the gripper, begun the same way where the body is now;
+        (q, C, F, G, G_end) or None.  Without those ports, the backend's answer (`Stroking._matched_stroke`)."""
+        stroke, C = self.port_pose("stroke"), self.port_pose("contact_in_gripper")
+        if not isinstance(stroke, list) or C is None:
+            return super()._matched_stroke(body, target, state, mode, start, goal)
+        if self.backend.arrivals(goal, state, mode)[0][0] != body:
+            return None  # not this body's arrival (one already near the target: the point itself)
+        F1 = stroke[-1] @ C  # the contact at the stroke's end: its x axis is the motion (affpddl.planner.ports)
+        d = F1[:3, 0].copy()
+        d[2] = 0.0
+        if float(np.linalg.norm(d)) < 1e-9:
+            return super()._matched_stroke(body, target, state, mode, start, goal)
+        d /= np.linalg.norm(d)
+        F1[:3, 3] -= d * ENGAGE_GAP  # the engage gap the stroke's end adds: the end the planner checked
+        F = F1.copy()
+        F[:3, 3] -= d * float((goal - start) @ d)
+        G = F @ np.linalg.inv(C)
+        self.backend.place(state)
+        res = self.robot.ik(G, self.q_now(), collision_free=True, starts=self.backend.ik_starts)
+        if not res.success:
+            return super()._matched_stroke(body, target, state, mode, start, goal)
+        return res.q, C, F, G, F1 @ np.linalg.inv(C)
+
+    def pick(self, body: str, state: State) -> bool:
+        """Take the body at the leaf's `grasp` port (the gripper pose the planner checked), approached from
+        behind the grasp or from above; without the port, `Taking.pick`."""
+        G = self.port_pose("grasp")
+        if G is None or isinstance(G, list):
+            return super().pick(body, state)
+        self.backend.place(state, ignore=(body,))
+        res = self.robot.ik(G, self.q_now(), collision_free=True, starts=self.backend.ik_starts)
+        if not res.success:
+            return super().pick(body, state)
+        if not self.approach(G, res.q, [-G[:3, 0], np.array([0.0, 0.0, 1.0])], state, ignore=(body,), take=body):
+            self.sim.withdraw()
+            return False
+        self.sim.attach(body)
+        return self._lift(G)
+
     # ---------------------------------------------------------- the tree --
+    def emitted(self, result, expander: Expander) -> btm.Tree:
+        """The tree `affpddl plan` writes for a search result: its leaves with the planner's numbers."""
+        return numbers.with_ports(result.tree, self.domain, numbers.geometry_of(expander, result, self.backend))
+
     def run_tree(self, tree: btm.Tree, plan, state: State) -> tuple[Run, State]:
+        """Run the tree's XML -- `affpddl plan`'s, ports included -- in BehaviorTree.CPP from `state`."""
         run = Run(tree, plan)
         order = [name for name, _ in plan]
 
         def condition_fn(leaf, s):
-            atom = m.Atom(self.predicate_of[leaf.id], tuple(v for _, v in leaf.ports))
+            atom = m.Atom(self.predicate_of[leaf.id], self.arguments(leaf))
             return self.model.holds(atom, self.observed(s))
 
         def action_fn(leaf, s):
@@ -190,7 +314,7 @@ class Executor(Stroking, Taking):
             run.executed.append(leaf.id)
             return new
 
-        outcome = run_in_btcpp(tree, condition_fn, action_fn, state, max_ticks=200)
+        outcome = run_emitted(to_xml(tree, self.specs), condition_fn, action_fn, state, max_ticks=200)
         run.status = outcome.status.name
         final = outcome.trace[-1].state if outcome.trace else state
         return run, final
@@ -202,23 +326,78 @@ class Executor(Stroking, Taking):
             out.append((f"({'not ' if negated else ''}{atom.predicate} {' '.join(atom.args)})", ok))
         return out
 
+    def put_down(self, state: State) -> State:
+        """Before a re-plan: a tool in the hand is let go as the domain's release action does (put back where it
+        was taken from, `Taking.release`), and the state is that action's; the state unchanged when the hand
+        holds no tool or no release action applies.  The task is then planned again from an empty hand, as it
+        was the first time: from a held tool whose grasp no longer reaches (the body moved, the stroke stopped
+        short) the search regresses to taking the tool again, which needs the hand it holds the tool in empty,
+        and backtracks over every sampled pose before it gives up (measured on a pick-via-pull cell of the
+        bundled grid: 18 expansions and 15 backtracks in the 60 s limit, against 4 expansions for the first
+        plan)."""
+        held = self.sim.held()
+        if held is None or held not in self.grasps:
+            return state
+        robot = self.backend.robot_name
+        of_robot = self.model.types.get(robot.lower(), ())
+        for action in self.domain.actions:
+            if self.motion_of(action.name) != "release":
+                continue
+            args = tuple(robot if of_robot and self.domain.types.is_subtype(of_robot, p.types) else held
+                         for p in action.params)
+            act = Act(action, args, 0)
+            obs = self.observed(state)
+            if not all(self.model.holds(a, obs) != neg for a, neg in self.model.preconditions(act)):
+                continue
+            if not self.release(held, obs):
+                return state
+            self.executed_count += 1
+            return self.model.apply(act, state)
+        return state
+
     def execute(self, *, replans: int = 2, first=None) -> ExecutionResult:
+        """Run `first` -- a Plan (affpddl.api: its tree as `affpddl plan` wrote it) or the search's result for
+        the problem's initial state -- and re-plan from the observed state when a tree fails, at most `replans`
+        times, a tool in the hand put down first (`put_down`).  A re-plan that reaches its limit (`timeout`
+        seconds from its start) or finds no plan ends the run: not a success, with the reason."""
         state = State(frozenset(self.problem.init))
         runs: list[Run] = []
-        result = first
+        tree, plan = None, None
+        if first is not None:
+            if hasattr(first, "steps"):  # a Plan: its tree as written
+                tree, plan = first.tree, first.result.plan
+            else:
+                tree, plan = self.emitted(first, self.model), first.plan
         for attempt in range(replans + 1):
-            if result is None:
+            if tree is None:
+                state = self.put_down(state)
                 expander = Expander(self.domain, self.problem, self.backend, timeout=self.timeout,
                                     initial=self.observed(state))
-                result = expander.solve()
+                try:
+                    result = expander.solve()
+                except SearchLimit as exc:
+                    return ExecutionResult(False, self.goals(state), runs, f"re-planning reached a limit: {exc}",
+                                           limit=True)
                 if not result.found:
                     return ExecutionResult(False, self.goals(state), runs,
                                            f"re-planning found no plan: {result.reason}")
-            run, state = self.run_tree(result.tree, result.plan, state)
+                tree, plan = self.emitted(result, expander), result.plan
+            run, state = self.run_tree(tree, plan, state)
             runs.append(run)
-            result = None
+            tree = None
             if run.status == "SUCCESS":
                 break
         goals = self.goals(state)
         ok = all(v for _, v in goals)
         return ExecutionResult(ok, goals, runs, "" if ok else (runs[-1].failure or "a goal condition does not hold"))
+
+
+def _matrix(pose) -> np.ndarray:
+    """A 4x4 matrix of seven numbers x, y, z, qx, qy, qz, qw."""
+    x, y, z, qx, qy, qz, qw = pose
+    T = np.eye(4)
+    T[:3, :3] = [[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+                 [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+                 [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)]]
+    T[:3, 3] = (x, y, z)
+    return T

@@ -1,0 +1,52 @@
+"""What goes wrong during a simulated run ends it with a reason, never with an exception (issue 11's crashes).
+
+Both faults were seen in the bundled evaluation grid, on tool × scene cells no test has; here each is brought
+about on a bundled scenario through the public API, by making one motion fail as it did there:
+
+* a re-plan (the first tree failed) that reaches its time limit: the run ends as a limit (`limit`, exit 3 from
+  the command line), with the reason -- it used to escape as `SearchLimit`;
+* a tool grasp whose hand closed on the tool but whose lift then failed: the action failed with the tool
+  attached in the simulator while the state had the hand empty, and the re-plan's grasp of the same tool
+  raised `already holding` in the simulator.  The executor now lets go of what the state does not hold.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import affpddl
+from affpddl.sim import strokes, taking
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _task(name: str):
+    return affpddl.load(ROOT / "domains" / "tooluse.pddl", ROOT / "problems" / f"{name}.pddl")
+
+
+def test_a_replan_that_reaches_its_limit_ends_the_run_as_a_limit(monkeypatch):
+    task = _task("push-screwdriver")
+    plan = affpddl.plan(task)  # the first plan without a limit: only the re-plan has one
+    monkeypatch.setattr(strokes.Stroking, "stroke", lambda self, *args: False)  # the push cannot be carried out
+    outcome = affpddl.simulate(task, plan=plan, replans=1, timeout=1e-9)
+    assert not outcome.success and outcome.limit
+    assert "limit" in outcome.reason
+    assert [r.executed for r in outcome.runs] == [["augment"]]
+    assert outcome.runs[0].status == "FAILURE"
+
+
+def test_a_grasp_whose_lift_failed_lets_go_before_the_replan(monkeypatch):
+    task = _task("push-screwdriver")
+    lift = taking.Taking._lift
+    calls = []
+
+    def first_lift_fails(self, pose):
+        calls.append(self.sim.held())
+        return False if len(calls) == 1 else lift(self, pose)
+
+    monkeypatch.setattr(taking.Taking, "_lift", first_lift_fails)
+    outcome = affpddl.simulate(task, replans=1)
+    assert calls and calls[0] == "screwdriver"  # the hand had closed on the tool when the lift failed
+    assert len(outcome.runs) == 2, outcome.reason
+    assert outcome.runs[0].executed == [] and "augment" in outcome.runs[0].failure
+    assert outcome.runs[1].executed[:1] == ["augment"]  # taken again, from an open hand
