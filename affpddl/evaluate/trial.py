@@ -13,7 +13,8 @@ simulation outcome: success, or the first that applies: tipped (the can's axis m
     checked in the model collides or jumps at waypoint i), or no-path (it found no collision-free approach or
     path, and did not move); escaped (every action ran, the plan pulls, the tool touched the can and left it
     short); missed (every action ran, the can ended d metres from its region; for a pick, not held).
-    `replan_failed` says whether re-planning from the observed state found no plan.
+    `replan_failed` says whether re-planning from the observed state found no plan, `replan_limit` whether
+    a re-plan reached its time limit (the run ends there, a failure like any other).
 forced run (a rejection, nominal start only): the rejected tool planned with the criteria that rejected it
     relaxed and its collisions ignored in the model, then run in physics (collisions on): success / the
     simulation outcome above, or untried with why (no use of the needed kind, no reachable grasp, no plan).
@@ -90,6 +91,7 @@ def sim_outcome(spec: TrialSpec, planned, outcome, events, failed, watch, can_po
            "max_tilt_deg": round(math.degrees(watch["max_tilt"]), 1), "touched": watch["touched"],
            "distance": None, "runs": len(outcome.runs), "events": events[-5:], "failed_actions": failed[-3:],
            "replan_failed": outcome.reason.startswith("re-planning found no plan"),
+           "replan_limit": bool(outcome.limit),
            "detail": outcome.reason}  # the executor's own words, for a person; nothing is read from them
     if spec.region is not None:
         c, h = ix.region_box(planned, spec.region)
