@@ -131,3 +131,11 @@ def test_an_id_with_two_meanings_is_refused():
         xml.to_xml(
             Tree(Sequence([Condition("at", (("o", "a"),)), Condition("at", (("o", "a"), ("p", "b")))], reactive=True))
         )
+
+
+def test_an_actions_ports_are_declared_as_the_union_over_its_leaves():
+    """A leaf the planner computed no motion numbers for has fewer ports than another of the same ID: the
+    TreeNodesModel declares them all (a leaf leaves out what it has no value for)."""
+    tree = Tree(Sequence([Action("push", (("o", "a"), ("stroke", "1;2;3;0;0;0;1"))), Action("push", (("o", "b"),))],
+                         reactive=False))
+    assert xml.nodes_model(tree) == [("Action", "push", ("o", "stroke"))]

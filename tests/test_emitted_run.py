@@ -159,3 +159,14 @@ def test_simulate_runs_the_xml_plan_writes(monkeypatch):
     assert seen and seen[0] == plan.xml()
     assert ("stroke", True) in read and ("contact_in_gripper", True) in read
     assert outcome.runs[0].executed == ["augment", "push"], outcome.reason
+
+
+def test_a_leaf_without_a_port_its_id_declares_gets_the_ports_it_has(exe):
+    """Two leaves of one action ID, one without the stroke the other carries (no numbers found for it): BT.CPP
+    loads the file and hands each leaf the ports it has."""
+    tree = bt.Tree(bt.Sequence([bt.Action("push", (("o", "a"), ("stroke", "1.0;2.0;3.0;0.0;0.0;0.0;1.0"))),
+                                bt.Action("push", (("o", "b"),))], reactive=False))
+    outcome = remote.run_emitted(to_xml(tree), lambda *a: True, lambda leaf, s: s + [dict(leaf.ports)], [], 10,
+                                 exe=exe)
+    assert outcome.status == tick.Status.SUCCESS
+    assert outcome.trace[-1].state == [{"o": "a", "stroke": "1.0;2.0;3.0;0.0;0.0;0.0;1.0"}, {"o": "b"}]

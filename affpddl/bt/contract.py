@@ -267,6 +267,10 @@ Gripper poses are those of the end effector's `gripper_link`; a contact frame ha
 in which the contact pushes. Which numeric ports an action has follows from what it does, read from its
 RelationTuples (a pose equality: a stroke, a pull when it needs a hook; affordance inheritance of the end
 effector: a tool grasp; boundedness made true: a pick-up, false: a release), never from its name.
+Each action leaf carries its own numbers, those of the state the planner predicted before that leaf: the
+same action at two places of a tree may have two sets. A leaf the planner found no numbers for leaves its
+motion ports out (the TreeNodesModel declares every port of the ID); it must then compute the motion itself
+or fail.
 
 A domain without geometric attachments (plain PDDL) has the name ports only: a condition reads whether
 its fact holds, an action brings about its effects.

@@ -81,7 +81,10 @@ def nodes_model(tree: m.Tree) -> list[tuple[str, str, tuple[str, ...]]]:
     """The TreeNodesModel entries: (kind, ID, sorted port names), sorted.
 
     Raises ValueError when an ID is used both as a Condition and as an Action,
-    or with two different sets of ports: BT.CPP registers one node type per ID.
+    or as a Condition with two different sets of ports: BT.CPP registers one
+    node type per ID.  An Action's ports are the union over its leaves: each
+    leaf carries the motion ports the planner computed for it, and a leaf for
+    which it found no numbers has fewer of them (docs/nodes.md).
     """
     # The nodes in `model.walk`'s order, by number; the paths (as long as the
     # tree is deep) are made only for the error message.
@@ -90,6 +93,10 @@ def nodes_model(tree: m.Tree) -> list[tuple[str, str, tuple[str, ...]]]:
         if not isinstance(node, m.LEAVES):
             continue
         entry = (type(node).__name__, tuple(sorted(k for k, _ in node.ports)))
+        if node.id in seen and isinstance(node, m.Action) and seen[node.id][0] == entry[0]:
+            kind, ports, first = seen[node.id]
+            seen[node.id] = (kind, tuple(sorted(set(ports) | set(entry[1]))), first)
+            continue
         if node.id in seen and seen[node.id][:2] != entry:
             kind, ports, first = seen[node.id]
             paths = [path for path, _ in itertools.islice(m.walk(tree), index + 1)]

@@ -332,12 +332,17 @@ private:
   }
 };
 
-// The ports of a leaf: names as strings, poses parsed (a single pose is a list of one).
+// The ports of a leaf: names as strings, poses parsed (a single pose is a list of one).  A port of the
+// node type that this leaf does not set (an action the planner computed no numbers for) is left out.
 void read_ports(BT::TreeNode& node, const NodeModel& model, std::map<std::string, std::string>& names,
                 std::map<std::string, PoseList>& poses)
 {
   for(const auto& port : model.ports)
   {
+    if(static_cast<const BT::TreeNode&>(node).config().input_ports.count(port.name) == 0)
+    {
+      continue;
+    }
     if(port.type == "affpddl::Pose")
     {
       auto value = node.getInput<Pose>(port.name);
