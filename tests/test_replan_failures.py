@@ -5,9 +5,9 @@ about on a bundled scenario through the public API, by making one motion fail as
 
 * a re-plan (the first tree failed) that reaches its time limit: the run ends as a limit (`limit`, exit 3 from
   the command line), with the reason -- it used to escape as `SearchLimit`;
-* a tool grasp whose hand closed on the tool but whose lift then failed: the action failed with the tool
-  attached in the simulator while the state had the hand empty, and the re-plan's grasp of the same tool
-  raised `already holding` in the simulator.  The executor now lets go of what the state does not hold.
+* a grasp (of a tool, or a pick-up) whose hand closed on the body but whose lift then failed: the action
+  failed with the body attached in the simulator while the state had the hand empty, and the re-plan's grasp
+  of it raised `already holding` in the simulator.  The executor now lets go of what the state does not hold.
 """
 
 from __future__ import annotations
@@ -50,3 +50,23 @@ def test_a_grasp_whose_lift_failed_lets_go_before_the_replan(monkeypatch):
     assert len(outcome.runs) == 2, outcome.reason
     assert outcome.runs[0].executed == [] and "augment" in outcome.runs[0].failure
     assert outcome.runs[1].executed[:1] == ["augment"]  # taken again, from an open hand
+
+
+def test_a_pick_whose_lift_failed_lets_go_before_the_replan(monkeypatch):
+    """The bundled grid's crash itself (a pick-via-pull cell): the hand closed on the can, the lift failed, and
+    the re-plan's pick-up attached the can a second time.  pick-hammer, the can's first lift failing."""
+    task = _task("pick-hammer")
+    lift = taking.Taking._lift
+    failed = []
+
+    def first_can_lift_fails(self, pose):
+        if self.sim.held() == "can" and not failed:
+            failed.append(True)
+            return False
+        return lift(self, pose)
+
+    monkeypatch.setattr(taking.Taking, "_lift", first_can_lift_fails)
+    outcome = affpddl.simulate(task, replans=1)
+    assert failed, "the can was never lifted"
+    assert "pick-up" in outcome.runs[0].failure
+    assert len(outcome.runs) == 2 and "pick-up" in outcome.runs[1].executed, outcome.reason
