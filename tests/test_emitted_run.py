@@ -133,7 +133,7 @@ def _is_pose(value: str) -> bool:
 
 
 def test_simulate_runs_the_xml_plan_writes(monkeypatch):
-    """`affpddl.simulate` hands BT.CPP `Plan.xml()` itself, and its push leaf reads the stroke from its ports."""
+    """`affpddl.simulate` hands BT.CPP `Plan.xml()` itself, and its augment leaf reads its grasp from its ports."""
     task = affpddl.load(ROOT / "domains" / "tooluse.pddl", ROOT / "problems" / "push-screwdriver.pddl")
     plan = affpddl.plan(task)
     run = remote.run_emitted
@@ -157,7 +157,7 @@ def test_simulate_runs_the_xml_plan_writes(monkeypatch):
     monkeypatch.setattr(execute.Executor, "port_pose", watched)
     outcome = affpddl.simulate(task, plan=plan, replans=0)
     assert seen and seen[0] == plan.xml()
-    assert ("stroke", True) in read and ("contact_in_gripper", True) in read
+    assert ("tool_in_gripper", True) in read
     assert outcome.runs[0].executed == ["augment", "push"], outcome.reason
 
 

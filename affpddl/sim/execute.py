@@ -7,10 +7,12 @@ examples/btcpp, its leaves answered from here: affpddl.bt.remote), and
 implements its leaves against the simulated world.  A leaf knows only what
 BT.CPP hands it: its ID and its ports.  Its arguments are the ports named after
 the PDDL parameters; a sampled pose is known by its declared name and the
-numbers of its `<param>_pose` port; the motions start from the numbers the
-planner computed for that leaf (affpddl.planner.ports: the stroke's end and the
-contact in the gripper of a push or pull, the grasp of a pick, the tool in the
-gripper of a tool grasp), never from the action's name evaluated again:
+numbers of its `<param>_pose` port; a tool grasp is the held grasp whose
+tool-in-gripper transform is the leaf's `tool_in_gripper`.  The motions' poses
+(a pick's grasp, a stroke's engage and end) are still the backend's answers in
+the observed state, not the ports' numbers: those are the predicted state's,
+and where physics left a body elsewhere they are stale (the `stroke` port's
+numbers left pull-skillet's can 7 cm off its region):
 
 - a condition is the domain's predicate evaluated by the geometric backend in
   the *observed* state: the symbolic facts and held objects the executed
@@ -73,7 +75,6 @@ from affpddl.planner.expansion import Act, Expander
 from affpddl.planner.regression import SearchLimit
 from affpddl.model.state import State
 from affpddl.semattach.backend import GeometricBackend
-from affpddl.semattach.motions import ENGAGE_GAP
 from affpddl.semattach.contract import BOUNDEDNESS, POSE, PULL, PUSH
 from affpddl.planner import ports as numbers
 from affpddl.sim.strokes import Stroking
@@ -247,47 +248,6 @@ class Executor(Stroking, Taking):
             if np.allclose(g.T_tool_in_gripper, T, atol=1e-6):
                 return mode
         return self.motion_of(following) if following else None
-
-    def _matched_stroke(self, body: str, target: str, state: State, mode: str, start, goal):
-        """The stroke the planner checked, from the leaf's ports: its end (the last pose of `stroke`, the
-        engage gap taken off) and the contact in the gripper, begun the same way where the body is now;
-        (q, C, F, G, G_end) or None.  Without those ports, the backend's answer (`Stroking._matched_stroke`)."""
-        stroke, C = self.port_pose("stroke"), self.port_pose("contact_in_gripper")
-        if not isinstance(stroke, list) or C is None:
-            return super()._matched_stroke(body, target, state, mode, start, goal)
-        if self.backend.arrivals(goal, state, mode)[0][0] != body:
-            return None  # not this body's arrival (one already near the target: the point itself)
-        F1 = stroke[-1] @ C  # the contact at the stroke's end: its x axis is the motion (affpddl.planner.ports)
-        d = F1[:3, 0].copy()
-        d[2] = 0.0
-        if float(np.linalg.norm(d)) < 1e-9:
-            return super()._matched_stroke(body, target, state, mode, start, goal)
-        d /= np.linalg.norm(d)
-        F1[:3, 3] -= d * ENGAGE_GAP  # the engage gap the stroke's end adds: the end the planner checked
-        F = F1.copy()
-        F[:3, 3] -= d * float((goal - start) @ d)
-        G = F @ np.linalg.inv(C)
-        self.backend.place(state)
-        res = self.robot.ik(G, self.q_now(), collision_free=True, starts=self.backend.ik_starts)
-        if not res.success:
-            return super()._matched_stroke(body, target, state, mode, start, goal)
-        return res.q, C, F, G, F1 @ np.linalg.inv(C)
-
-    def pick(self, body: str, state: State) -> bool:
-        """Take the body at the leaf's `grasp` port (the gripper pose the planner checked), approached from
-        behind the grasp or from above; without the port, `Taking.pick`."""
-        G = self.port_pose("grasp")
-        if G is None or isinstance(G, list):
-            return super().pick(body, state)
-        self.backend.place(state, ignore=(body,))
-        res = self.robot.ik(G, self.q_now(), collision_free=True, starts=self.backend.ik_starts)
-        if not res.success:
-            return super().pick(body, state)
-        if not self.approach(G, res.q, [-G[:3, 0], np.array([0.0, 0.0, 1.0])], state, ignore=(body,), take=body):
-            self.sim.withdraw()
-            return False
-        self.sim.attach(body)
-        return self._lift(G)
 
     # ---------------------------------------------------------- the tree --
     def emitted(self, result, expander: Expander) -> btm.Tree:
