@@ -69,4 +69,8 @@ def test_a_pick_whose_lift_failed_lets_go_before_the_replan(monkeypatch):
     outcome = affpddl.simulate(task, replans=1)
     assert failed, "the can was never lifted"
     assert "pick-up" in outcome.runs[0].failure
-    assert len(outcome.runs) == 2 and "pick-up" in outcome.runs[1].executed, outcome.reason
+    # the can is taken again from an open hand: by the tree's alternative for the goal (Augment with the can,
+    # after the pull brought down again) in the same run, or by the re-plan's pick-up
+    again = outcome.runs[0].executed[-1] == "augment" if len(outcome.runs) == 1 else \
+        "pick-up" in outcome.runs[1].executed
+    assert again and outcome.success, (outcome.reason, [r.executed for r in outcome.runs])
