@@ -3,6 +3,7 @@
     Strokes (mixed into GeometricBackend): which way a stroke may move a body (`motions`), where its contact
     engages it (`engage_frames`, `contact_point`), from which side a body arrives at a point (`arrivals`).
     plan(robot, start, goal) -> Motion | None      a collision-free joint-space motion of the arm (below)
+    cartesian_line(robot, q, end_pose, n) -> Line  a Cartesian straight line of the end effector (cartesian.py)
     execute(motion, arm, to_angles) -> bool        drive a controller through it
 
 Joint-space paths for the arm: RRT-Connect with shortcutting. `plan_path(robot, start, goal)` returns a list of
@@ -27,6 +28,7 @@ import pinocchio as pin
 
 from affpddl.model.state import State
 
+from .cartesian import Line, LineFailure, cartesian_line  # noqa: F401  (the motion model's lines)
 from .contract import GRASP, PUSH
 from .kinematics import RobotModel
 

@@ -23,8 +23,9 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from affpddl.semattach.cartesian import cartesian_line
 from affpddl.sim.contacts import robot_hit
-from affpddl.sim.physics import exp3, inverse, log3, pb
+from affpddl.sim.physics import inverse, pb
 
 POSITION_GAIN = 0.3  # PyBullet motor kp (fraction of the position error corrected per step)
 VELOCITY_GAIN = 1.0  # kd: the interpolated velocity is fed forward in full
@@ -145,7 +146,7 @@ class ArmMoves:
         linear, orientation along the geodesic); each is solved with robot_model.ik seeded by the previous
         solution (one start, so the path is continuous; continuous joints unwrapped), and checked against the
         model's own obstacles with robot_model.in_collision (`check_model_collisions`; `collides(q)` instead when
-        given), all before anything moves (`linear_path`).  Then, if the arm is not at `start_q`, it is first
+        given), all before anything moves (`linear_path`, affpddl.semattach.cartesian).  Then, if the arm is not at `start_q`, it is first
         brought there in joint space, and the waypoints are executed with `move_arm` at `speed` m/s.  False when
         a waypoint has no IK solution or collides in the model, or a joint would jump more than `max_joint_step`
         between waypoints (nothing has moved then), or `move_arm` fails; `last_failure` says which."""
@@ -170,58 +171,25 @@ class ArmMoves:
                     frame: str | None = None, check_model_collisions: bool = True,
                     collides: Callable | None = None) -> list[np.ndarray] | None:
         """The joint-space waypoints (simulator order, n + 1 of them, the first at `start_q`) of `move_linear`'s
-        line, computed and checked in the model without moving anything; None (`last_failure` says why) when the
-        line has no continuous, collision-free solution."""
+        line, computed and checked in the model without moving anything (`motions.cartesian_line`, the model's one
+        line solver); None (`last_failure` says why) when the line has no continuous, collision-free solution."""
         self.last_failure = None
-        model_joints = tuple(robot_model.arm_joints)
-        if set(model_joints) != set(self.arm_joints):
-            raise ValueError(f"the robot model's arm {model_joints} is not the simulated arm {self.arm_joints}")
-        to_sim = [model_joints.index(j) for j in self.arm_joints]
-        to_model = [self.arm_joints.index(j) for j in model_joints]
-        if start_q is None:
-            q = robot_model.from_angles(self.arm_angles()[to_model])
-        else:
-            start_q = np.asarray(start_q, dtype=float)
-            if len(start_q) == robot_model.nq and robot_model.nq != robot_model.nv:
-                q = start_q
-            elif len(start_q) == robot_model.nv:
-                q = robot_model.from_angles(start_q)
-            else:
-                raise ValueError(f"start_q has {len(start_q)} values; "
-                                 f"expected nq={robot_model.nq} or nv={robot_model.nv}")
-        angles0 = robot_model.to_angles(q)
-        if start_q is not None and len(start_q) == robot_model.nv:
-            angles0 = np.asarray(start_q, dtype=float)
-        cont = self._continuous[to_model]
-        T0 = robot_model.fk(q, frame)
-        T1 = np.asarray(end_pose, dtype=float)
-        w = log3(T0[:3, :3].T @ T1[:3, :3])
-        path = [angles0]
-        q_prev = q
-        for i in range(1, n + 1):
-            t = i / n
-            T = np.eye(4)
-            T[:3, :3] = T0[:3, :3] @ exp3(w * t)
-            T[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * t
-            res = robot_model.ik(T, q_prev, starts=1, frame=frame)
-            if not res.success:  # slow convergence near a singularity or a limit: longer from the same seed (and
-                # no stagnation exit: its iterates are the first call's, so the answers are those without one)
-                res = robot_model.ik(T, q_prev, starts=1, frame=frame, max_iter=500, stall=False)
-            if not res.success:
-                self.last_failure = f"no IK solution at waypoint {i}/{n} ({res.reason}, error {res.error:.4f} m)"
-                return None
-            if check_model_collisions and (robot_model.in_collision if collides is None else collides)(res.q):
-                pairs = robot_model.colliding_pairs(res.q)
-                self.last_failure = f"waypoint {i}/{n} collides in the robot model: {pairs[:3]}"
-                return None
-            a = robot_model.to_angles(res.q)
-            prev = path[-1]
-            a[cont] = prev[cont] + (a[cont] - prev[cont] + math.pi) % (2 * math.pi) - math.pi
-            jump = float(np.max(np.abs(a - prev)))
-            if jump > max_joint_step:
-                self.last_failure = f"a joint jumps {jump:.2f} rad at waypoint {i}/{n}"
-                return None
-            path.append(a)
-            q_prev = res.q
-        return [np.asarray(a)[to_sim] for a in path]
+        line = cartesian_line(robot_model, self._model_start(robot_model, start_q), end_pose, n,
+                              max_joint_step=max_joint_step, collides=collides, check=check_model_collisions,
+                              frame=frame)
+        if not line.ok:
+            self.last_failure = str(line.failure)
+            return None
+        return self.to_sim_angles(robot_model, line.angles)
 
+    def _model_start(self, robot_model, start_q) -> np.ndarray:
+        """A line's start for the model: `start_q` (nq or nv values), or the arm's measured angles in model order."""
+        if set(robot_model.arm_joints) != set(self.arm_joints):
+            raise ValueError(f"the robot model's arm {tuple(robot_model.arm_joints)} is not the simulated arm "
+                             f"{self.arm_joints}")
+        return self.arm_angles()[self._to_model(robot_model)] if start_q is None else start_q
+
+    def to_sim_angles(self, robot_model, angles) -> list[np.ndarray]:
+        """Joint values in the robot model's order (one array per waypoint) in the simulator's arm order."""
+        to_sim = [tuple(robot_model.arm_joints).index(j) for j in self.arm_joints]
+        return [np.asarray(a)[to_sim] for a in angles]
