@@ -9,7 +9,8 @@ Augment operator's prototype, judging and grasps (prototype.py, judge.py, grasps
 Each evaluator is the public method of its registry name (`can-reach-object`:
 `can_reach_object(body, robot, state)`; a relation's sampler `sample_<name>`).
 
-The state it reads is affpddl.semattach.contract's; the stroke geometry is motions.py's (`Strokes`), the Augment
+The state it reads is affpddl.semattach.contract's; the reach checks are reach.py's (`Reach`: each stroke's end only
+with its whole stroke checked, strokeplan.py), the stroke geometry is motions.py's (`Strokes`), the Augment
 operator's queries tooluse.py's (`ToolUse`), what the hand holds hand.py's (`Hand`).  The end effector is the gripper
 or the held tool.  Every answer is memoised by the geometric situation it depends on.
 """
@@ -27,8 +28,9 @@ from affpddl.model.state import CONTEXT, State
 from affpddl.semattach.contract import (BOUNDEDNESS, CONTACT, CONTACT_EVALUATOR, EECONFIG, GRASP, POSE, PULL,
                                         PUSH, TRUE)
 from affpddl.semattach.hand import Hand, HeldTool
-from affpddl.semattach.kinematics import RobotModel, pose_matrix
-from affpddl.semattach.motions import CLEARANCE, FINGERTIP, PITCHES, Strokes, frame_along
+from affpddl.semattach.kinematics import RobotModel
+from affpddl.semattach.motions import CLEARANCE, Strokes
+from affpddl.semattach.reach import Reach
 from affpddl.semattach.tooluse import ToolUse
 from affpddl.semattach.world import World
 
@@ -37,7 +39,7 @@ REBASE_TOL = 1e-3  # m (and rad, roughly): an observed pose this close to the kn
 COMFORT = 0.8  # m, horizontal distance from the arm's first joint that the hand reaches in most orientations
 
 
-class GeometricBackend(Strokes, ToolUse):
+class GeometricBackend(Reach, Strokes, ToolUse):
     """The built-in evaluators over one scene.  Deterministic; memoised."""
 
     def __init__(self, scene, base_dir: str | Path | None = None, *, world: World | None = None,
@@ -67,6 +69,7 @@ class GeometricBackend(Strokes, ToolUse):
         self.base_poses = {name: self.world.solids[name].pose for name in self.world.bodies}
         self.sampled: dict[str, np.ndarray] = {}  # sampled pose name -> 4x4
         self.notes: list[str] = []  # decisions worth explaining (prototype, verdicts), in order, once each
+        self.motion_failures: list[dict] = []  # the motion checks that failed (strokeplan.MotionFailure.as_dict)
         self._memo: dict = {}
         # what the shared collision model currently holds (the relaxed view shares it)
         self._shared: dict = {"placed": None}
@@ -86,6 +89,7 @@ class GeometricBackend(Strokes, ToolUse):
         view.relaxed = True
         view._memo = {}
         view.notes = []
+        view.motion_failures = []
         view._trial, view._reports = {}, {}
         return view
 
@@ -322,104 +326,6 @@ class GeometricBackend(Strokes, ToolUse):
         self._memo[key] = out
         return out
 
-    # -------------------------------------------------------------- reach --
-
-    def _solve(self, gripper_targets: list[np.ndarray]) -> np.ndarray | None:
-        """A collision-free IK solution for gripper_link at one of the targets (in order), or None."""
-        for T in gripper_targets:
-            res = self.robot.ik(T, collision_free=True, starts=self.ik_starts)
-            if res.success:
-                return res.q
-        return None
-
-    def _held_across(self, state: State) -> bool:
-        """The robot holds a tool for pushing across its gripper (a side hold)."""
-        tool = self.held_tool(self.robot_name, state)
-        held = self.tool_in_hand(tool, state) if tool is not None else None
-        grasp = held.grasps.get(PUSH) if held is not None else None
-        return grasp is not None and getattr(grasp, "hold", "") == "side"
-
-    def gripper_contacts(self, mode: str) -> list[np.ndarray]:
-        """The bare gripper's contact frames in gripper_link: fingertips push along x; a grasp centres it."""
-        if mode == PUSH:
-            return [pose_matrix((FINGERTIP, 0.0, 0.0))]
-        if mode == GRASP:
-            return [np.eye(4)]
-        return []  # the bare gripper has no hook
-
-    def end_effector_contacts(self, robot: str, state: State, mode: str) -> list[np.ndarray]:
-        tool = self.held_tool(robot, state)
-        if tool is None:
-            return self.gripper_contacts(mode)
-        held = self.tool_in_hand(tool, state)
-        return [] if held is None else held.contacts.get(mode, [])
-
-    def _first_solution(self, frames: list[np.ndarray], contacts: list[np.ndarray]):
-        """(q, contact, frame) of the first collision-free IK solution putting a contact on a frame."""
-        for C in contacts:
-            inv = np.linalg.inv(C)
-            for F in frames:
-                G = F @ inv
-                if not self.robot.can_possibly_reach(G[:3, 3]):
-                    continue  # the cheap screen: outside the arm's reach sphere
-                res = self.robot.ik(G, collision_free=not self.relaxed, starts=self.ik_starts)
-                if res.success:
-                    return res.q, C, F
-        return None
-
-    def reach_solution(self, body: str, robot: str, state: State, mode: str):
-        """(q, contact frame in gripper_link, engage frame) for the end effector at the body, or None."""
-        return self._over_candidates(robot, state, mode, "reach to " + body,
-                                     lambda k: self._reach_one(body, robot, state, mode, k))
-
-    def _over_candidates(self, robot: str, state: State, mode: str, check: str, one):
-        """`one(k)` for the held tool's candidates (tooluse.ToolUse.candidate_order: the one kept first, then
-        in rank order), each held by its own grasp.  The answer of the first candidate that also passes every
-        check it passed before (`ToolUse.checks_of`), which is then kept for the mode; when none does, the
-        first that passes this check alone, kept with this check as the only one so far.  None: none passes."""
-        tool = self.held_tool(robot, state)
-        order = self.candidate_order(tool, state, mode)
-        if order == [None]:
-            return one(None)
-        earlier = self.checks_of(tool, state, mode)
-        failed, alone = [], None
-        for k in order:
-            with self.trying_candidate(tool, state, mode, k):
-                out = one(k)
-            if out is None:
-                failed.append((k, check))
-                continue
-            if self.relaxed:
-                return out
-            if alone is None:
-                alone = (k, out)
-            missed = None
-            for name, fn in earlier:
-                with self.trying_candidate(tool, state, mode, k):
-                    if fn(k) is None:
-                        missed = name
-                        break
-            if missed is None:
-                self.keep_candidate(tool, state, mode, k, failed, (check, one))
-                return out
-            failed.append((k, missed))
-        if alone is None:
-            return None
-        self.keep_candidate(tool, state, mode, alone[0], failed, (check, one), afresh=True)
-        return alone[1]
-
-    def _reach_one(self, body: str, robot: str, state: State, mode: str, k: int | None):
-        contacts = self.end_effector_contacts(robot, state, mode)
-        if not contacts:
-            return None
-        tool = self.held_tool(robot, state)
-        key = ("reach", body, mode, tool, k, self._situation(state))
-        if key not in self._memo:
-            self.hold(tool, state, mode)
-            self.place(state, ignore=(body,) if mode == GRASP else ())
-            self._memo[key] = self._first_solution(self.engage_frames(body, state, mode), contacts)
-        return self._memo[key]
-
     def _modes(self, robot: str, state: State) -> list[str]:
         tool = self.held_tool(robot, state)
         if tool is None:  # the bare hand reaches an object when it can grasp it (and so also push it)
@@ -450,45 +356,6 @@ class GeometricBackend(Strokes, ToolUse):
             return False
         ok = any(self.reach_solution(body, robot, state, mode) is not None for mode in self._stroke_modes(robot, state))
         return ok
-
-    def pose_point(self, where: str) -> np.ndarray | None:
-        if where in self.sampled:
-            return self.sampled[where][:3, 3]
-        if where in self.world.regions:
-            return np.asarray(self.world.regions[where].centre, dtype=float)
-        return None
-
-    def pose_solution(self, where: str, robot: str, state: State, mode: str):
-        """(q, contact, frame): the end of a stroke that brings a body to the region's centre (or a sampled
-        pose): the nearest body with a free straight line there, placed there, engaged along its arrival;
-        with no such body, the contact itself at the point."""
-        return self._over_candidates(robot, state, mode, "reach to " + where,
-                                     lambda k: self._pose_one(where, robot, state, mode, k))
-
-    def _pose_one(self, where: str, robot: str, state: State, mode: str, k: int | None):
-        point = self.pose_point(where)
-        contacts = self.end_effector_contacts(robot, state, mode)
-        if point is None or not contacts or mode == GRASP:
-            return None
-        tool = self.held_tool(robot, state)
-        key = ("reach-pose", where, mode, tool, k, self._situation(state))
-        if key in self._memo:
-            return self._memo[key]
-        body, direction = self.arrivals(point, state, mode)[0]
-        if body is not None and (float(direction @ self.radial(point)) > 0) != (mode == PUSH):
-            self._memo[key] = None  # this mode cannot bring that body here
-            return None
-        self.hold(tool, state, mode)
-        if body is not None:
-            arrived = state.with_values({(body, POSE): where})
-            self.place(arrived)
-            frames = self.engage_frames(body, arrived, mode, [direction])
-        else:
-            self.place(state)
-            frames = [frame_along(point, direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)]), roll)
-                      for rolls in self._roll_sets(mode, state) for pitch in PITCHES for roll in rolls]
-        self._memo[key] = self._first_solution(frames, contacts)
-        return self._memo[key]
 
     def can_reach_pose(self, where: str, robot: str, state: State) -> bool:
         """The end effector's contact can be at the region's centre (or a sampled pose), in one of its modes."""

@@ -101,7 +101,7 @@ def cartesian_line(robot: RobotModel, q_start, end_pose: np.ndarray, n: int = 25
         if not res.success:
             return Line(tuple(path), LineFailure(NO_IK, i, n, res.reason, float(res.error)), T1)
         if collides is not None and collides(res.q):
-            pairs = tuple(robot.colliding_pairs(res.q))
+            pairs = tuple(getattr(collides, "pairs", robot.colliding_pairs)(res.q))
             return Line(tuple(path), LineFailure(COLLISION, i, n, pairs=pairs), T1)
         a = robot.to_angles(res.q)
         prev = path[-1]

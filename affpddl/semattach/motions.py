@@ -245,7 +245,8 @@ TOOL_ROBOT_MARGIN = 0.004  # m kept between a held tool and the robot's own link
 
 class Collisions:
     """`robot.in_collision` on a copy of its geometry with, in addition, every pair of a held (attached) piece
-    and a robot geometry that is not on the end effector's joint (the hand) and apart at `start`."""
+    and a robot geometry that is not on the end effector's joint (the hand) and apart at `start`.  The copy has
+    the obstacles where they were placed when it was made: make it after placing them."""
 
     def __init__(self, robot: RobotModel, start: np.ndarray) -> None:
         self.robot = robot
@@ -282,6 +283,15 @@ class Collisions:
         if self.geom is None:
             return self.robot.in_collision(q)
         return bool(pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, True))
+
+    def pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """The colliding pairs at q (geometry names), the held tool's pairs with the robot's links included."""
+        if self.geom is None:
+            return self.robot.colliding_pairs(q)
+        pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, False)
+        objs = self.geom.geometryObjects
+        return [(objs[cp.first].name, objs[cp.second].name) for k, cp in enumerate(self.geom.collisionPairs)
+                if self.gdata.collisionResults[k].isCollision()]
 
 
 def lever_arms(robot: RobotModel) -> np.ndarray:

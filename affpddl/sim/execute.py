@@ -96,6 +96,7 @@ class Executor(Stroking, Taking):
         self.to_model = [tuple(sim.arm_joints).index(j) for j in model_joints]
         self.backend.pinned.clear()  # nothing is in the hand yet
         self.grasps: dict = {}  # tool -> the grasp it was taken with (grasps.Grasp)
+        self.ran: list = []  # the checked strokes' lines run, (motion, model angles) (affpddl.sim.strokes)
         self.home = self._home()
         self.sim.set_arm(self.angles(self.home))
         self.sim.settle(0.5)

@@ -1,7 +1,10 @@
 """The executor's stroke leaves: a push or a pull of a body to a target, with a tool or the bare hand.
 
 A stroke engages the body with the end effector's contact and moves the contact along the motion until the body
-is at the target.  The strokes tried, in order: the one the planner checked (its end, begun where the body is
+is at the target.  First the stroke the planner checked (`GeometricBackend.stroke_motion`, affpddl.semattach.
+strokeplan: the same waypoints when the observed world is the one it was checked in, else the same function's
+answer for the observed world): its approach, its stroke line, its retreat, as they are.  When it cannot be
+approached from where the arm is, the strokes tried, in order: the one the planner checked (its end, begun where the body is
 now), the engage it checked, the end effector's other engage frames on the body for the same motion, then those
 frames turned about the vertical by YAWS (the shaft swung aside), up to STROKES; each must be collision-free in the
 model with a held tool also clear of the robot's own links, and its engage pose approachable.  The engage gap is
@@ -19,15 +22,12 @@ import math
 import numpy as np
 
 from affpddl.model.state import State
-from affpddl.semattach.motions import ENGAGE_GAP, Collisions
+from affpddl.semattach.motions import Collisions
 from affpddl.semattach.contract import PUSH
-from affpddl.sim.taking import RETREAT
+from affpddl.semattach.strokeplan import (RETREAT, STROKE_WAYPOINTS, STROKES, YAWS, StrokeMotion, approach_offsets,
+                                          stroke_ends, stroke_line)
 
 STROKE_TRIES = 2  # strokes of one push or pull action, each from where the last left the body
-STROKES = 300  # engage frames tried beyond the planner's when its strokes cannot be carried out
-YAWS = tuple(math.radians(a) for a in (20.0, -20.0, 35.0, -35.0))  # turns of an engage frame tried after it
-OVERSHOOT = 0.01  # m pushed beyond a region's centre along the stroke
-SHORTER = (0.0, 0.02, 0.04)  # m short of a region's centre a stroke may end when the arm reaches no further
 ALIGNED = math.cos(math.radians(20.0))  # a stroke whose direction is farther than this from the body's way is not tried
 
 
@@ -54,13 +54,17 @@ class Stroking:
         the arm can approach."""
         start = self.sim.body_pose(body)[:3, 3]
         goal = self.backend.target_pose(body, target, state)[:3, 3]
-        up = np.array([0.0, 0.0, 1.0])
         here = self.q_now()
         # the engage frames hold the contact ENGAGE_GAP off the body: it closes that gap before the body moves,
         # so the stroke is that much longer than the body's way (else it stops short: a sampled pose allows
         # 0.01 m); a region is entered a little beyond its centre, or, where the arm's reach ends before that,
         # as far as it reaches while the body still ends well inside the region (SHORTER)
         region = self.backend.world.regions.get(target)
+        planned = self.backend.stroke_motion(body, target, state, mode)
+        if planned is not None:
+            ran = self._run_planned(planned, state)
+            if ran is not None:
+                return ran
         tried = set()
         for q, C, F, G, G_end, d in self._strokes(body, target, state, mode, start, goal):
             # the engage pose in the arm's present IK branch where it has one (a joint-space path gets there far
@@ -73,21 +77,13 @@ class Stroking:
             if key in tried:
                 continue
             tried.add(key)
-            extras = [ENGAGE_GAP] if region is None else \
-                [ENGAGE_GAP + OVERSHOOT] + [ENGAGE_GAP - b for b in SHORTER if region.contains(goal - d * b)]
             self.backend.place(state, ignore=(body,))
-            for extra in extras:
-                end = G.copy()  # for the planner's stroke, its checked end (G_end) and the gap closed
-                end[:3, 3] += d * max(float((goal - start) @ d) + extra, 0.0)
-                if self.sim.linear_path(self.robot, q, end, n=25, collides=Collisions(self.robot, here)) is not None:
-                    break
-            else:
+            line = stroke_line(self.robot, q, stroke_ends(G, d, start, goal, region), Collisions(self.robot, here))
+            if not line.ok:
                 continue
+            end = line.end_pose
             # approach: a push from behind the contact; a pull (a hook behind the body) from above or the side
-            side = np.array([-d[1], d[0], 0.0])
-            offsets = ([-F[:3, 0], -d + 0.5 * up, up] if mode == PUSH
-                       else [up, up - 0.5 * d, side, -side, up + side, up - side])
-            if self.approach(G, q, offsets, state):
+            if self.approach(G, q, approach_offsets(F, d, mode), state):
                 break
             if not str(self.sim.last_failure).startswith("no collision-free"):
                 return False  # it moved and failed: do not try another way from wherever it is now
@@ -99,6 +95,42 @@ class Stroking:
         if not self.line(end, speed=0.06):
             return False
         self._retreat(d, mode)
+        self.sim.settle(0.5)
+        return True
+
+    def _run_planned(self, motion: StrokeMotion, state: State) -> bool | None:
+        """Run the checked stroke as it is: a joint-space path to its pre-engage configuration and its line into
+        the engage (or a path into the engage itself), the stroke line, the retreat line (the one computed from
+        where the arm is when it stopped elsewhere).  None: its approach cannot be reached from here (nothing
+        moved; the executor tries its other strokes); else whether it was carried out.  Every line run is recorded
+        in `ran` as (motion, model angles)."""
+        candidates = [] if motion.pre is None else \
+            [(motion.pre, self.robot.fk(motion.pre), self.sim.to_sim_angles(self.robot, motion.approach.angles))]
+        candidates.append((motion.q_engage, motion.G, None))
+        if not self._approach_through(candidates, motion.G, state):
+            if str(self.sim.last_failure).startswith("no collision-free"):
+                return None
+            return False
+        if motion.approach is not None:
+            self.ran.append(("approach", motion.approach.angles))
+        self.backend.place(state, ignore=(motion.body,))  # the body moves ahead of the contact
+        path = self.sim.to_sim_angles(self.robot, motion.stroke.angles)
+        length = float(np.linalg.norm(motion.end[:3, 3] - motion.G[:3, 3]))
+        steps = max(1, math.ceil(length / STROKE_WAYPOINTS / 0.06 / self.sim.time_step))
+        waypoints = path[1:]
+        if float(np.max(np.abs(self.sim.arm_angles() - path[0]))) > 1e-3:
+            waypoints = [path[0]] + waypoints
+        self.ran.append(("stroke", motion.stroke.angles))
+        if not self.sim.move_arm(waypoints, steps, smooth=False):
+            return False
+        at_end = float(np.max(np.abs(self.sim.arm_angles() - path[-1]))) < 0.01
+        if motion.retreat is not None and at_end:
+            self.ran.append(("retreat", motion.retreat.angles))
+            self._glide(self.sim.to_sim_angles(self.robot, motion.retreat.angles),
+                        float(np.linalg.norm(self.robot.fk(self.robot.from_angles(motion.retreat.angles[-1]))[:3, 3]
+                                             - motion.end[:3, 3])))
+        else:
+            self._retreat(motion.d, motion.mode)
         self.sim.settle(0.5)
         return True
 

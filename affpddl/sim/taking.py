@@ -21,10 +21,9 @@ from affpddl.model.state import State
 from affpddl.semattach.contract import GRASP
 from affpddl.semattach.hand import HeldTool
 from affpddl.semattach.motions import Collisions, Motion, execute, frame_along, plan
+from affpddl.semattach.strokeplan import APPROACHES, RETREAT
 
 CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
-APPROACHES = (0.08, 0.13, 0.18)  # m: pre-engage offsets tried (a tool threaded through a slot needs more)
-RETREAT = 0.08
 RRT_TRIES = 3  # approach candidates given to the RRT when none is joined by straight segments
 RRT_ITERATIONS = 300  # per approach candidate (a feasible one is found in a few dozen)
 APPROACH_SPEED = 0.08  # m/s of the gripper on an approach line
@@ -159,6 +158,11 @@ class Taking:
         if not candidates:
             self.sim.last_failure = "no collision-free approach pose"
             return False
+        return self._approach_through(candidates, G, state, take)
+
+    def _approach_through(self, candidates, G: np.ndarray, state: State, take: str | None = None) -> bool:
+        """`approach`'s moves over its candidates (configuration, pose, the checked line from it into G in the
+        simulator's joint order, or None: the configuration is G's)."""
         for rrt in (False, True):
             # the RRT first toward the pre-poses farthest off G: in freer space, it joins them more easily
             order = candidates if not rrt else sorted(

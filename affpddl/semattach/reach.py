@@ -1,0 +1,226 @@
+"""The reach checks of `GeometricBackend`: where the end effector (the bare gripper or the held tool) meets a body
+and where a stroke that brings a body to a target ends, each answer a collision-free configuration of the robot
+model; the one at a stroke's end only when the whole stroke is feasible (strokeplan.check_stroke: the engage, the
+stroke line, the approach and the retreat the executor runs).
+
+    reach_solution(body, robot, state, mode) -> (q, C, F) | None     the end effector at the body
+    pose_solution(where, robot, state, mode) -> (q, C, F) | None     a stroke's end with the body arrived there
+    stroke_motion(body, target, state, mode) -> StrokeMotion | None  that stroke's checked motions
+
+C is the contact frame in gripper_link, F the engage frame in the world (the contact on it).  The held tool's
+candidates (tooluse.ToolUse) are tried in turn (`_over_candidates`): a candidate whose motions fail gives way to the
+next.  `Reach` is mixed into GeometricBackend (backend.py), whose robot, world, state, hand and memo it reads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from affpddl.model.state import State
+
+from .contract import GRASP, POSE, PUSH
+from .kinematics import pose_matrix
+from .motions import FINGERTIP, PITCHES, frame_along
+from .strokeplan import MotionFailure, StrokeMotion, check_engage, check_stroke, other_engages
+
+STROKE_ENDS = 4  # ends of a stroke (IK solutions at the arrived body) whose whole stroke is checked, at most
+
+
+class Reach:
+    """The reach checks of `GeometricBackend` (module docstring)."""
+
+    def _held_across(self, state: State) -> bool:
+        """The robot holds a tool for pushing across its gripper (a side hold)."""
+        tool = self.held_tool(self.robot_name, state)
+        held = self.tool_in_hand(tool, state) if tool is not None else None
+        grasp = held.grasps.get(PUSH) if held is not None else None
+        return grasp is not None and getattr(grasp, "hold", "") == "side"
+
+    def gripper_contacts(self, mode: str) -> list[np.ndarray]:
+        """The bare gripper's contact frames in gripper_link: fingertips push along x; a grasp centres it."""
+        if mode == PUSH:
+            return [pose_matrix((FINGERTIP, 0.0, 0.0))]
+        if mode == GRASP:
+            return [np.eye(4)]
+        return []  # the bare gripper has no hook
+
+    def end_effector_contacts(self, robot: str, state: State, mode: str) -> list[np.ndarray]:
+        tool = self.held_tool(robot, state)
+        if tool is None:
+            return self.gripper_contacts(mode)
+        held = self.tool_in_hand(tool, state)
+        return [] if held is None else held.contacts.get(mode, [])
+
+    def _first_solution(self, frames: list[np.ndarray], contacts: list[np.ndarray]):
+        """(q, contact, frame) of the first collision-free IK solution putting a contact on a frame."""
+        for C in contacts:
+            inv = np.linalg.inv(C)
+            for F in frames:
+                G = F @ inv
+                if not self.robot.can_possibly_reach(G[:3, 3]):
+                    continue  # the cheap screen: outside the arm's reach sphere
+                res = self.robot.ik(G, collision_free=not self.relaxed, starts=self.ik_starts)
+                if res.success:
+                    return res.q, C, F
+        return None
+
+    def reach_solution(self, body: str, robot: str, state: State, mode: str):
+        """(q, contact frame in gripper_link, engage frame) for the end effector at the body, or None."""
+        return self._over_candidates(robot, state, mode, "reach to " + body,
+                                     lambda k: self._reach_one(body, robot, state, mode, k))
+
+    def _over_candidates(self, robot: str, state: State, mode: str, check: str, one):
+        """`one(k)` for the held tool's candidates (tooluse.ToolUse.candidate_order: the one kept first, then
+        in rank order), each held by its own grasp.  The answer of the first candidate that also passes every
+        check it passed before (`ToolUse.checks_of`), which is then kept for the mode; when none does, the
+        first that passes this check alone, kept with this check as the only one so far.  None: none passes."""
+        tool = self.held_tool(robot, state)
+        order = self.candidate_order(tool, state, mode)
+        if order == [None]:
+            return one(None)
+        earlier = self.checks_of(tool, state, mode)
+        failed, alone = [], None
+        for k in order:
+            with self.trying_candidate(tool, state, mode, k):
+                out = one(k)
+            if out is None:
+                failed.append((k, check))
+                continue
+            if self.relaxed:
+                return out
+            if alone is None:
+                alone = (k, out)
+            missed = None
+            for name, fn in earlier:
+                with self.trying_candidate(tool, state, mode, k):
+                    if fn(k) is None:
+                        missed = name
+                        break
+            if missed is None:
+                self.keep_candidate(tool, state, mode, k, failed, (check, one))
+                return out
+            failed.append((k, missed))
+        if alone is None:
+            return None
+        self.keep_candidate(tool, state, mode, alone[0], failed, (check, one), afresh=True)
+        return alone[1]
+
+    def _reach_one(self, body: str, robot: str, state: State, mode: str, k: int | None):
+        contacts = self.end_effector_contacts(robot, state, mode)
+        if not contacts:
+            return None
+        tool = self.held_tool(robot, state)
+        key = ("reach", body, mode, tool, k, self._situation(state))
+        if key not in self._memo:
+            self.hold(tool, state, mode)
+            self.place(state, ignore=(body,) if mode == GRASP else ())
+            self._memo[key] = self._first_solution(self.engage_frames(body, state, mode), contacts)
+        return self._memo[key]
+
+
+    def pose_point(self, where: str) -> np.ndarray | None:
+        if where in self.sampled:
+            return self.sampled[where][:3, 3]
+        if where in self.world.regions:
+            return np.asarray(self.world.regions[where].centre, dtype=float)
+        return None
+
+    def pose_solution(self, where: str, robot: str, state: State, mode: str):
+        """(q, contact, frame): the end of a stroke that brings a body to the region's centre (or a sampled
+        pose): the nearest body with a free straight line there, placed there, engaged along its arrival;
+        with no such body, the contact itself at the point."""
+        return self._over_candidates(robot, state, mode, "reach to " + where,
+                                     lambda k: self._pose_one(where, robot, state, mode, k))
+
+    def _pose_one(self, where: str, robot: str, state: State, mode: str, k: int | None):
+        point = self.pose_point(where)
+        contacts = self.end_effector_contacts(robot, state, mode)
+        if point is None or not contacts or mode == GRASP:
+            return None
+        tool = self.held_tool(robot, state)
+        key = ("reach-pose", where, mode, tool, k, self._situation(state))
+        if key in self._memo:
+            return self._memo[key]
+        body, direction = self.arrivals(point, state, mode)[0]
+        if body is not None and (float(direction @ self.radial(point)) > 0) != (mode == PUSH):
+            self._memo[key] = None  # this mode cannot bring that body here
+            return None
+        self.hold(tool, state, mode)
+        if body is not None:
+            arrived = state.with_values({(body, POSE): where})
+            self.place(arrived)
+            frames = self.engage_frames(body, arrived, mode, [direction])
+        else:
+            self.place(state)
+            frames = [frame_along(point, direction * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)]), roll)
+                      for rolls in self._roll_sets(mode, state) for pitch in PITCHES for roll in rolls]
+        if body is None or self.relaxed:
+            self._memo[key] = self._first_solution(frames, contacts)
+        else:
+            self._memo[key] = self._checked_end(body, where, state, arrived, mode, frames, contacts, key)
+        return self._memo[key]
+
+    def _checked_end(self, body: str, where: str, state: State, arrived: State, mode: str, frames, contacts,
+                     key: tuple):
+        """The first end (q, contact, frame) among the solutions at `frames` (in order, the arrived state placed)
+        when a stroke bringing the body there from its pose in `state` is feasible (strokeplan.check_stroke), the
+        strokes tried in the executor's order: those ending as the first STROKE_ENDS solutions do, then the
+        body's other engage frames (strokeplan.other_engages).  The first feasible StrokeMotion is kept under
+        ("stroke",) + key for `stroke_motion`.  None: no solution, or no stroke is feasible (the first failure
+        kept for explain: `motion_failures`)."""
+        first_end, failure = None, None
+        for tries, end in enumerate(self._solutions(frames, contacts, arrived)):
+            if tries >= STROKE_ENDS:
+                break
+            first_end = first_end or end
+            motion = check_stroke(self, body, where, state, mode, end)
+            if isinstance(motion, StrokeMotion):
+                self._memo[("stroke",) + key] = motion
+                return first_end
+            failure = failure or motion
+        if first_end is None:
+            return None
+        for C, F, d in other_engages(self, body, where, state, mode):
+            motion = check_engage(self, body, where, state, mode, None, C, F, d)
+            if isinstance(motion, StrokeMotion):
+                self._memo[("stroke",) + key] = motion
+                return first_end
+        self._motion_failed(failure)
+        return None
+
+    def _solutions(self, frames: list[np.ndarray], contacts: list[np.ndarray], state: State):
+        """(q, contact, frame) of every collision-free IK solution putting a contact on a frame, in
+        `_first_solution`'s order, the state placed before each."""
+        for C in contacts:
+            inv = np.linalg.inv(C)
+            for F in frames:
+                G = F @ inv
+                if not self.robot.can_possibly_reach(G[:3, 3]):
+                    continue
+                self.place(state)
+                res = self.robot.ik(G, collision_free=True, starts=self.ik_starts)
+                if res.success:
+                    yield res.q, C, F
+
+    def stroke_motion(self, body: str, target: str, state: State, mode: str) -> StrokeMotion | None:
+        """The checked stroke of `body` to `target` in `state` (strokeplan.StrokeMotion) the reach check of the
+        target found for the held tool (its kept candidate), or None: none (another body arrives there, or no
+        stroke passes).  Recomputed when the state's geometry differs from any checked before (memoised by it)."""
+        end = self.pose_solution(target, self.robot_name, state, mode)
+        if end is None or self.arrivals(self.pose_point(target), state, mode)[0][0] != body:
+            return None
+        tool = self.held_tool(self.robot_name, state)
+        for k in self.candidate_order(tool, state, mode):
+            motion = self._memo.get(("stroke", "reach-pose", target, mode, tool, k, self._situation(state)))
+            if motion is not None:
+                return motion
+        return None
+
+    def _motion_failed(self, failure: MotionFailure) -> None:
+        """Keep a motion check's failure for explain: a note, and its record (`motion_failures`)."""
+        record = failure.as_dict()
+        if record not in self.motion_failures:
+            self.motion_failures.append(record)
+        self._note(str(failure))

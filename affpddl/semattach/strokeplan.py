@@ -1,0 +1,250 @@
+"""The checked stroke: is there a push or pull of this body to this target, with the end effector as held now, that
+the executor can run, and which motions is it?  Answered in the robot model (no simulator), for planner and executor.
+
+    check_stroke(backend, body, target, state, mode, end) -> StrokeMotion | MotionFailure
+
+`end` is an end of the stroke the reach checks found (`pose_solution`: q, contact C in gripper_link, engage frame
+F1 with the body arrived at the target).  The stroke begins the same way (pitch, roll, height) where the body is in
+`state` and moves along F1's horizontal x, d:
+
+- engage: the gripper at G = F @ C⁻¹, F = F1 moved back along d by the body's way; IK seeded by the end's q,
+  collision-free with the body in place;
+- stroke: the Cartesian line from the engage to the end, STROKE_WAYPOINTS waypoints (cartesian.py: IK continuity,
+  joint limits, a joint-jump bound), the body out of the way (it moves ahead of the contact) and a held tool kept
+  off the robot's own links (motions.Collisions); the engage gap ENGAGE_GAP closed before the body moves, and a
+  region entered OVERSHOOT beyond its centre, or, where the arm's reach ends before that, up to SHORTER short of it
+  while the body still ends inside the region — the first of these ends whose line passes;
+- approach: a pre-engage pose APPROACHES away from G along the mode's offsets (a push from behind the contact, a
+  pull from above or the side) with a collision-free IK solution and a checked line from it into G, the body in
+  place; none: the joint-space path goes into the engage configuration itself (as the executor then does);
+- retreat: the contact taken off the body from the stroke's end (a push backs off, a hook is lifted or moved back
+  off the body's far side), RETREAT or 0.6, 0.3 of it, unchecked for collisions (the executor's retreat).
+
+A failure names the motion (ENGAGE, STROKE; the approach and the retreat have fall-backs and never fail alone), the
+waypoint and what it met (the colliding pair, the IK error).  Configurations are robot-model q vectors; `angles`
+the arm's joint values in the model's order.  The executor runs a StrokeMotion's waypoints as they are
+(affpddl.sim.strokes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import math
+
+import numpy as np
+
+from .cartesian import Line, LineFailure, cartesian_line
+from .contract import PUSH
+from .motions import ENGAGE_GAP, Collisions
+
+STROKE_WAYPOINTS = 25  # waypoints of every Cartesian line of a stroke (approach, stroke, retreat)
+OVERSHOOT = 0.01  # m pushed beyond a region's centre along the stroke
+SHORTER = (0.0, 0.02, 0.04)  # m short of a region's centre a stroke may end when the arm reaches no further
+APPROACHES = (0.08, 0.13, 0.18)  # m: pre-engage offsets tried (a tool threaded through a slot needs more)
+RETREAT = 0.08  # m the contact is taken off the body after a stroke
+RETREAT_SCALES = (1.0, 0.6, 0.3)
+STROKES = 300  # engage frames tried beyond the checked ends' strokes when those cannot be carried out
+YAWS = tuple(math.radians(a) for a in (20.0, -20.0, 35.0, -35.0))  # turns of an engage frame tried after it
+
+ENGAGE, STROKE, APPROACH, RETREAT_MOTION = "engage", "stroke", "approach", "retreat"
+UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class MotionFailure:
+    """A motion the model found infeasible: which (`motion`: engage, stroke, approach, retreat; for a grasp
+    pre-grasp, grasp line, lift), of what (`what`: e.g. "push of can to region"), why (`detail`), and where and
+    against what: the line's failure record (waypoint, colliding pairs, IK error) when it was a line."""
+
+    motion: str
+    what: str
+    detail: str
+    line: LineFailure | None = None
+
+    def __str__(self) -> str:
+        return f"the {self.motion} of the {self.what} failed: {self.detail}"
+
+    def as_dict(self) -> dict:
+        out = {"motion": self.motion, "of": self.what, "detail": self.detail}
+        if self.line is not None:
+            out.update(waypoint=self.line.waypoint, waypoints=self.line.n, kind=self.line.kind,
+                       pairs=[list(p) for p in self.line.pairs], ik_error=round(self.line.error, 5))
+        return out
+
+
+@dataclass(frozen=True)
+class StrokeMotion:
+    """A checked stroke (module docstring): the engage configuration `q_engage` with the contact C on the engage
+    frame F (gripper at G), the approach (`pre`: the pre-engage configuration, `approach` the line from it into G;
+    both None: straight into q_engage), the `stroke` line into the end pose `end`, the `retreat` line from there
+    (None: none found), the horizontal direction `d`, and the bodies' poses (`poses`) it was checked in."""
+
+    body: str
+    target: str
+    mode: str
+    q_engage: np.ndarray
+    C: np.ndarray
+    F: np.ndarray
+    G: np.ndarray
+    pre: np.ndarray | None
+    approach: Line | None
+    stroke: Line
+    end: np.ndarray
+    retreat: Line | None
+    d: np.ndarray
+    poses: dict = field(default_factory=dict, repr=False)
+
+    def offsets(self) -> list[np.ndarray]:
+        return approach_offsets(self.F, self.d, self.mode)
+
+
+def approach_offsets(F: np.ndarray, d: np.ndarray, mode: str) -> list[np.ndarray]:
+    """Directions of a stroke's pre-engage poses from its engage: a push from behind the contact (or back and above,
+    or above); a pull (a hook behind the body) from above, above and back, either side, above either side."""
+    side = np.array([-d[1], d[0], 0.0])
+    if mode == PUSH:
+        return [-F[:3, 0], -d + 0.5 * UP, UP]
+    return [UP, UP - 0.5 * d, side, -side, UP + side, UP - side]
+
+
+def stroke_ends(G: np.ndarray, d: np.ndarray, start, goal, region) -> list[np.ndarray]:
+    """The gripper poses a stroke from G may end at, in the order tried (module docstring)."""
+    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    extras = [ENGAGE_GAP] if region is None else \
+        [ENGAGE_GAP + OVERSHOOT] + [ENGAGE_GAP - b for b in SHORTER if region.contains(goal - d * b)]
+    out = []
+    for extra in extras:
+        end = G.copy()
+        end[:3, 3] += d * max(float((goal - start) @ d) + extra, 0.0)
+        out.append(end)
+    return out
+
+
+def stroke_line(robot, q: np.ndarray, ends: list[np.ndarray], collides) -> Line:
+    """The first end whose line from q passes (cartesian_line, the stroke's spacing); else the first's failure."""
+    first = None
+    for end in ends:
+        line = cartesian_line(robot, q, end, STROKE_WAYPOINTS, collides=collides)
+        if line.ok:
+            return line
+        first = first or line
+    return first
+
+
+def approach_line(robot, G: np.ndarray, q: np.ndarray, offsets, collides) -> tuple[np.ndarray, Line] | None:
+    """The first pre-engage candidate's (configuration, line into G) (`approach_candidates`), or None."""
+    first = next(approach_candidates(robot, G, q, offsets, collides), None)
+    return None if first is None else (first[0], first[2])
+
+
+def approach_candidates(robot, G: np.ndarray, q: np.ndarray, offsets, collides):
+    """The pre-engage candidates (configuration, pose, line into G), in turn: APPROACHES away from G along each
+    offset, with a collision-free IK solution seeded by q and a passing line into G (the obstacles as placed)."""
+    for distance in APPROACHES:
+        for v in offsets:
+            pre = G.copy()
+            pre[:3, 3] += distance * np.asarray(v, dtype=float) / np.linalg.norm(v)
+            res = robot.ik(pre, q, collision_free=True)
+            if not res.success:
+                continue
+            line = cartesian_line(robot, res.q, G, STROKE_WAYPOINTS, collides=collides)
+            if line.ok:
+                yield res.q, pre, line
+
+
+def retreat_line(robot, q_end: np.ndarray, d: np.ndarray, mode: str) -> Line | None:
+    """The contact taken off the body from q_end (module docstring), unchecked for collisions; None: no line."""
+    here = robot.fk(q_end)
+    ways = [-d] if mode == PUSH else [UP, UP - 0.5 * d, -d]
+    for scale in RETREAT_SCALES:
+        for v in ways:
+            back = here.copy()
+            back[:3, 3] += RETREAT * scale * v / np.linalg.norm(v)
+            line = cartesian_line(robot, q_end, back, STROKE_WAYPOINTS, check=False)
+            if line.ok:
+                return line
+    return None
+
+
+def horizontal(F: np.ndarray) -> np.ndarray:
+    d = F[:3, 0].copy()
+    d[2] = 0.0
+    return d / np.linalg.norm(d)
+
+
+def check_stroke(backend, body: str, target: str, state, mode: str, end, *, start_q=None):
+    """The stroke of `body` to `target` in `state` that ends as `end` (q1, C, F1) does: a StrokeMotion, or the
+    MotionFailure of its first infeasible motion (module docstring).  `start_q`: the arm's configuration the
+    motions start from (the tool-against-robot pairs checked are those apart there); None: the grasp the tool is
+    held by (its configuration at the grasp), else the engage's."""
+    q1, C, F1 = end
+    start = backend.pose_of(body, state)[:3, 3]
+    goal = backend.target_pose(body, target, state)[:3, 3]
+    d = horizontal(F1)
+    F = F1.copy()
+    F[:3, 3] -= d * float((goal - start) @ d)
+    return check_engage(backend, body, target, state, mode, q1, C, F, d, start_q=start_q)
+
+
+def other_engages(backend, body: str, target: str, state, mode: str):
+    """(C, F, d) of the strokes tried after those from the checked ends, in turn (the executor's order): the end
+    effector's engage frames on the body for the motion d toward the target, then the same frames turned about
+    the vertical through the contact by YAWS (a hook still pulls, a flat end still pushes, the shaft swung aside),
+    up to STROKES of them within the arm's reach."""
+    start = backend.pose_of(body, state)[:3, 3]
+    u = backend.target_pose(body, target, state)[:3, 3] - start
+    u[2] = 0.0
+    if float(np.linalg.norm(u)) < 1e-6:
+        return
+    u /= np.linalg.norm(u)
+    contacts = backend.end_effector_contacts(backend.robot_name, state, mode)
+    frames = backend.engage_frames(body, state, mode, [u])
+    tried = 0
+    for yaw in (0.0,) + YAWS:
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        R = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        for C in contacts:
+            for F0 in frames:
+                F = F0.copy()
+                F[:3, :3] = R @ F0[:3, :3]
+                if tried >= STROKES or not backend.robot.can_possibly_reach((F @ np.linalg.inv(C))[:3, 3]):
+                    continue
+                tried += 1
+                yield C, F, u
+
+
+def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F, d, *, start_q=None):
+    """The stroke engaging the body with contact C on frame F (the body where `state` has it) and moving along
+    d: a StrokeMotion or the MotionFailure of its first infeasible motion.  `q_seed` seeds the engage's IK (None:
+    the IK's own starts)."""
+    robot = backend.robot
+    what = f"{mode} of {body} to {target}"
+    start = backend.pose_of(body, state)[:3, 3]
+    goal = backend.target_pose(body, target, state)[:3, 3]
+    G = F @ np.linalg.inv(C)
+    backend.place(state)
+    res = robot.ik(G, q_seed, collision_free=True) if q_seed is not None else \
+        robot.ik(G, collision_free=True, starts=backend.ik_starts)
+    if not res.success:
+        return MotionFailure(ENGAGE, what, f"no collision-free configuration at the engage pose ({res.reason}, "
+                                           f"error {res.error:.4f} m)")
+    q = res.q
+    if start_q is None:
+        grasp = backend.hand.grasp
+        start_q = grasp.q if grasp is not None and getattr(grasp, "q", None) is not None else q
+    collides = Collisions(robot, start_q)  # the body in place
+    if collides(q):
+        return MotionFailure(ENGAGE, what, f"the engage configuration collides: {collides.pairs(q)[:3]}")
+    backend.place(state, ignore=(body,))
+    line = stroke_line(robot, q, stroke_ends(G, d, start, goal, backend.world.regions.get(target)),
+                       Collisions(robot, start_q))
+    if not line.ok:
+        return MotionFailure(STROKE, what, str(line.failure), line.failure)
+    backend.place(state)
+    found = approach_line(robot, G, q, approach_offsets(F, d, mode), collides)
+    pre, approach = found if found is not None else (None, None)
+    q_end = robot.from_angles(line.angles[-1])
+    retreat = retreat_line(robot, q_end, d, mode)
+    poses = {b: backend.pose_of(b, state).copy() for b in backend.world.bodies}
+    return StrokeMotion(body, target, mode, q, C, F, G, pre, approach, line, line.end_pose, retreat, d, poses)
