@@ -501,7 +501,9 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
         data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace),
                 "geometry": list(getattr(getattr(backend, "builtin", None), "notes", [])),
                 # every tool's uses per mode: rejected (the failed check), candidate, kept, failed (the check)
-                "candidates": getattr(getattr(backend, "builtin", None), "candidate_report", list)()}
+                "candidates": getattr(getattr(backend, "builtin", None), "candidate_report", list)(),
+                # the motion checks that failed: which motion, of what, where (waypoint) and against what
+                "motions": list(getattr(getattr(backend, "builtin", None), "motion_failures", []))}
         click.echo(json.dumps(data, indent=2))
     else:
         click.echo(explain_text(result, getattr(getattr(backend, "builtin", None), "notes", [])), nl=False)

@@ -70,6 +70,7 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         self.sampled: dict[str, np.ndarray] = {}  # sampled pose name -> 4x4
         self.notes: list[str] = []  # decisions worth explaining (prototype, verdicts), in order, once each
         self.motion_failures: list[dict] = []  # the motion checks that failed (strokeplan.MotionFailure.as_dict)
+        self.checked_strokes: list = []  # every feasible stroke the reach checks found (strokeplan.StrokeMotion)
         self._memo: dict = {}
         # what the shared collision model currently holds (the relaxed view shares it)
         self._shared: dict = {"placed": None}
@@ -89,7 +90,7 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         view.relaxed = True
         view._memo = {}
         view.notes = []
-        view.motion_failures = []
+        view.motion_failures, view.checked_strokes = [], []
         view._trial, view._reports = {}, {}
         return view
 

@@ -31,6 +31,8 @@ STROKE_ENDS = 4  # ends of a stroke (IK solutions at the arrived body) whose who
 class Reach:
     """The reach checks of `GeometricBackend` (module docstring)."""
 
+    _last_motion_failure: MotionFailure | None = None  # the failure the last candidate's check kept, if any
+
     def _held_across(self, state: State) -> bool:
         """The robot holds a tool for pushing across its gripper (a side hold)."""
         tool = self.held_tool(self.robot_name, state)
@@ -83,10 +85,12 @@ class Reach:
         earlier = self.checks_of(tool, state, mode)
         failed, alone = [], None
         for k in order:
+            self._last_motion_failure = None
             with self.trying_candidate(tool, state, mode, k):
                 out = one(k)
             if out is None:
-                failed.append((k, check))
+                why = self._last_motion_failure
+                failed.append((k, check if why is None else f"{check} ({why.motion} of the {why.what}: {why.detail})"))
                 continue
             if self.relaxed:
                 return out
@@ -177,7 +181,7 @@ class Reach:
             first_end = first_end or end
             motion = check_stroke(self, body, where, state, mode, end)
             if isinstance(motion, StrokeMotion):
-                self._memo[("stroke",) + key] = motion
+                self._kept_stroke(key, motion)
                 return first_end
             failure = failure or motion
         if first_end is None:
@@ -185,7 +189,7 @@ class Reach:
         for C, F, d in other_engages(self, body, where, state, mode):
             motion = check_engage(self, body, where, state, mode, None, C, F, d)
             if isinstance(motion, StrokeMotion):
-                self._memo[("stroke",) + key] = motion
+                self._kept_stroke(key, motion)
                 return first_end
         self._motion_failed(failure)
         return None
@@ -218,8 +222,13 @@ class Reach:
                 return motion
         return None
 
+    def _kept_stroke(self, key: tuple, motion: StrokeMotion) -> None:
+        self._memo[("stroke",) + key] = motion
+        self.checked_strokes.append(motion)
+
     def _motion_failed(self, failure: MotionFailure) -> None:
         """Keep a motion check's failure for explain: a note, and its record (`motion_failures`)."""
+        self._last_motion_failure = failure
         record = failure.as_dict()
         if record not in self.motion_failures:
             self.motion_failures.append(record)
