@@ -78,13 +78,14 @@ def fetch():
 
 
 def _start(robot, position):
-    res = robot.ik(frame_along(np.array(position), (1.0, 0.0, 0.0)), collision_free=True, starts=10)
+    """The gripper pointing down at `position`, collision-free."""
+    res = robot.ik(frame_along(np.array(position), (0.0, 0.0, -1.0)), collision_free=True, starts=10)
     assert res.success
     return res.q
 
 
 def test_a_line_into_the_table_fails_at_a_waypoint_against_the_table(fetch):
-    q = _start(fetch, (0.7, 0.0, 1.0))
+    q = _start(fetch, (0.6, 0.0, 0.95))
     end = fetch.fk(q).copy()
     end[2, 3] = 0.60  # the gripper down through the table top (0.75)
     line = cartesian_line(fetch, q, end, 25)
@@ -95,7 +96,7 @@ def test_a_line_into_the_table_fails_at_a_waypoint_against_the_table(fetch):
 
 
 def test_a_line_beyond_the_arm_fails_with_the_ik_error_and_a_free_line_passes(fetch):
-    q = _start(fetch, (0.6, 0.0, 1.0))
+    q = _start(fetch, (0.6, 0.0, 0.95))
     far = fetch.fk(q).copy()
     far[0, 3] = 2.0
     line = cartesian_line(fetch, q, far, 25)
