@@ -144,11 +144,13 @@ def test_a_stroke_with_no_ik_at_a_waypoint_is_rejected_or_planned_another_way(tm
     """The spatula pushing through the slot: before, the planner accepted it and the executor then met "no IK
     solution at waypoint 17/25"; now every push the plan keeps has a checked stroke, and where a stroke was
     refused the failure names the motion, the waypoint and what it met."""
+    from affpddl.api import search
+
     problem = cell_problem(tmp_path, "push-0.spatula-0.table.s0")
-    plan = affpddl.plan(affpddl.load(DOMAIN, problem))
-    backend = plan.backend.builtin
-    if plan.result.found:
-        assert "push" in _stroke_modes(plan.result) and backend.checked_strokes
+    result, _, backend, _ = search(affpddl.load(DOMAIN, problem))
+    backend = backend.builtin
+    if result.found:
+        assert "push" in _stroke_modes(result) and backend.checked_strokes
     else:
         assert backend.motion_failures
     for failure in backend.motion_failures:

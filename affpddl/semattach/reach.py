@@ -6,6 +6,7 @@ stroke line, the approach and the retreat the executor runs).
     reach_solution(body, robot, state, mode) -> (q, C, F) | None     the end effector at the body
     pose_solution(where, robot, state, mode) -> (q, C, F) | None     a stroke's end with the body arrived there
     stroke_motion(body, target, state, mode) -> StrokeMotion | None  that stroke's checked motions
+    grasp_motion(tool, grasp) -> GraspMotion | None                  taking a tool by a grasp and lifting it
 
 C is the contact frame in gripper_link, F the engage frame in the world (the contact on it).  The held tool's
 candidates (tooluse.ToolUse) are tried in turn (`_over_candidates`): a candidate whose motions fail gives way to the
@@ -23,7 +24,8 @@ from affpddl.model.state import State
 from .contract import GRASP, POSE, PUSH
 from .kinematics import pose_matrix
 from .motions import FINGERTIP, PITCHES, frame_along
-from .strokeplan import MotionFailure, StrokeMotion, check_engage, check_stroke, other_engages
+from .graspplan import GraspMotion, check_grasp
+from .strokeplan import MotionFailure, StrokeMotion, check_engage, check_stroke, checked_in, other_engages
 
 STROKE_ENDS = 4  # ends of a stroke (IK solutions at the arrived body) whose whole stroke is checked, at most
 
@@ -211,7 +213,16 @@ class Reach:
     def stroke_motion(self, body: str, target: str, state: State, mode: str) -> StrokeMotion | None:
         """The checked stroke of `body` to `target` in `state` (strokeplan.StrokeMotion) the reach check of the
         target found for the held tool (its kept candidate), or None: none (another body arrives there, or no
-        stroke passes).  Recomputed when the state's geometry differs from any checked before (memoised by it)."""
+        stroke passes).  A stroke checked before in the same world (strokeplan.checked_in: the bodies within 2 mm
+        and 1 degree of where it saw them, the tool held the same way) is that stroke, waypoint for waypoint;
+        otherwise it is computed for this state (memoised by its geometry)."""
+        self.hold(self.held_tool(self.robot_name, state), state, mode)
+        grasp = self.hand.grasp
+        held = None if grasp is None else np.asarray(grasp.T_tool_in_gripper, dtype=float)
+        poses = {b: self.pose_of(b, state) for b in self.world.bodies if not self.is_held(b, state)}
+        for motion in self.checked_strokes:
+            if (motion.body, motion.target, motion.mode) == (body, target, mode) and checked_in(motion, poses, held):
+                return motion
         end = self.pose_solution(target, self.robot_name, state, mode)
         if end is None or self.arrivals(self.pose_point(target), state, mode)[0][0] != body:
             return None
@@ -221,6 +232,26 @@ class Reach:
             if motion is not None:
                 return motion
         return None
+
+    def grasp_motion(self, tool: str, grasp) -> GraspMotion | None:
+        """The checked motions of taking `tool` by `grasp` where it lies (graspplan.check_grasp): the grasp line
+        and the lift, or None when they cannot be carried out (the failure kept for explain)."""
+        key = ("grasp-motion", tool, np.round(grasp.pick, 6).tobytes(),
+               None if grasp.q_pre is None else np.round(grasp.q_pre, 9).tobytes())
+        if key not in self._memo:
+            motion = check_grasp(self.robot, grasp, f"grasp of {tool}")
+            if isinstance(motion, MotionFailure):
+                self._memo[key + ("failure",)] = motion
+                self._motion_failed(motion)
+                motion = None
+            self._memo[key] = motion
+        return self._memo[key]
+
+    def grasp_failure(self, tool: str, grasp) -> MotionFailure | None:
+        """Why `grasp_motion` refused the grasp (None: it did not)."""
+        key = ("grasp-motion", tool, np.round(grasp.pick, 6).tobytes(),
+               None if grasp.q_pre is None else np.round(grasp.q_pre, 9).tobytes(), "failure")
+        return self._memo.get(key)
 
     def _kept_stroke(self, key: tuple, motion: StrokeMotion) -> None:
         self._memo[("stroke",) + key] = motion

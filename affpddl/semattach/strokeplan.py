@@ -78,7 +78,8 @@ class StrokeMotion:
     """A checked stroke (module docstring): the engage configuration `q_engage` with the contact C on the engage
     frame F (gripper at G), the approach (`pre`: the pre-engage configuration, `approach` the line from it into G;
     both None: straight into q_engage), the `stroke` line into the end pose `end`, the `retreat` line from there
-    (None: none found), the horizontal direction `d`, and the bodies' poses (`poses`) it was checked in."""
+    (None: none found), the horizontal direction `d`, the bodies' poses (`poses`, the held ones' as the state
+    has them) it was checked in, and how the tool was held (`held`: T_tool_in_gripper, None: the bare hand)."""
 
     body: str
     target: str
@@ -94,6 +95,7 @@ class StrokeMotion:
     retreat: Line | None
     d: np.ndarray
     poses: dict = field(default_factory=dict, repr=False)
+    held: np.ndarray | None = field(default=None, repr=False)  # the held tool in gripper_link (None: bare hand)
 
     def offsets(self) -> list[np.ndarray]:
         return approach_offsets(self.F, self.d, self.mode)
@@ -246,5 +248,29 @@ def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F
     pre, approach = found if found is not None else (None, None)
     q_end = robot.from_angles(line.angles[-1])
     retreat = retreat_line(robot, q_end, d, mode)
-    poses = {b: backend.pose_of(b, state).copy() for b in backend.world.bodies}
-    return StrokeMotion(body, target, mode, q, C, F, G, pre, approach, line, line.end_pose, retreat, d, poses)
+    poses = {b: backend.pose_of(b, state).copy() for b in backend.world.bodies if not backend.is_held(b, state)}
+    grasp = backend.hand.grasp
+    held = None if grasp is None else np.asarray(grasp.T_tool_in_gripper, dtype=float).copy()
+    return StrokeMotion(body, target, mode, q, C, F, G, pre, approach, line, line.end_pose, retreat, d, poses, held)
+
+
+SAME_POSITION = 0.002  # m: a body observed this close to where a stroke was checked is where it was checked
+SAME_ANGLE = math.radians(1.0)
+
+
+def checked_in(motion: StrokeMotion, poses: dict, held) -> bool:
+    """The stroke was checked in this world: every body it saw within SAME_POSITION and SAME_ANGLE of `poses`
+    (the same bodies free), the tool held the same way to the same tolerance (`held`: T_tool_in_gripper, None: the
+    bare hand)."""
+    if set(motion.poses) != set(poses) or (motion.held is None) != (held is None):
+        return False
+    if held is not None and not _near(motion.held, np.asarray(held, dtype=float)):
+        return False
+    return all(_near(T, poses[b]) for b, T in motion.poses.items())
+
+
+def _near(T: np.ndarray, U: np.ndarray) -> bool:
+    """Two poses within SAME_POSITION and SAME_ANGLE of each other."""
+    c = (np.trace(T[:3, :3].T @ U[:3, :3]) - 1.0) / 2.0
+    return float(np.linalg.norm(T[:3, 3] - U[:3, 3])) <= SAME_POSITION and \
+        math.acos(max(-1.0, min(1.0, c))) <= SAME_ANGLE

@@ -170,10 +170,16 @@ class ToolUse:
             for use in verdict.uses:
                 grasps = grasp_poses(descriptor, solid.mesh, use, where, robot=self.robot,
                                      exclude=tuple(f"{tool}#{k}" for k in range(len(solid.pieces))))
-                grasp = next((g for g in grasps if g.reachable), None)
+                # the first reachable grasp whose motions (grasp line, lift) the executor can run (graspplan.py)
+                moves = [(g, self.grasp_motion(tool, g)) for g in grasps if g.reachable]
+                grasp = next((g for g, motion in moves if motion is not None), None)
                 label = f"{use.contact} at {_fmt(use.point)}, {use.hold}"
                 if grasp is None:
-                    ranked.log.append(_entry(tool, mode, label, "rejected", "no reachable grasp where it lies"))
+                    why = "no reachable grasp where it lies"
+                    if moves:
+                        failure = self.grasp_failure(tool, moves[0][0])
+                        why += f" whose motions pass ({failure})"
+                    ranked.log.append(_entry(tool, mode, label, "rejected", why))
                     continue
                 text = (f"grasp at {_fmt(grasp.grasp_point)} ({grasp.approach}), contact {use.contact} at "
                         f"{_fmt(use.point)}, lever {grasp.lever:.3f} m")

@@ -24,7 +24,7 @@ import numpy as np
 from affpddl.model.state import State
 from affpddl.semattach.motions import Collisions
 from affpddl.semattach.contract import PUSH
-from affpddl.semattach.strokeplan import (RETREAT, STROKE_WAYPOINTS, STROKES, YAWS, StrokeMotion, approach_offsets,
+from affpddl.semattach.strokeplan import (RETREAT, STROKE_WAYPOINTS, StrokeMotion, approach_offsets, other_engages,
                                           stroke_ends, stroke_line)
 
 STROKE_TRIES = 2  # strokes of one push or pull action, each from where the last left the body
@@ -177,28 +177,14 @@ class Stroking:
         if sol is not None and float(along(sol[2]) @ u) >= ALIGNED:  # its motion takes the body the target's way
             q, C, F = sol
             yield q, C, F, F @ np.linalg.inv(C), None, along(F)
-        tool = self.backend.held_tool(robot, state)
-        self.backend.hold(tool, state, mode)
-        contacts = self.backend.end_effector_contacts(robot, state, mode)
-        frames = self.backend.engage_frames(body, state, mode, [u])
-        tried = 0
-        for yaw in (0.0,) + YAWS:
-            c, s_ = math.cos(yaw), math.sin(yaw)
-            R = np.eye(4)
-            R[:2, :2] = [[c, -s_], [s_, c]]
-            for C in contacts:
-                for F0 in frames:
-                    F = F0.copy()
-                    F[:3, :3] = R[:3, :3] @ F0[:3, :3]  # about the vertical through the contact point
-                    G = F @ np.linalg.inv(C)
-                    if tried >= STROKES or not self.robot.can_possibly_reach(G[:3, 3]):
-                        continue
-                    tried += 1
-                    self.backend.place(state)
-                    here = self.q_now()
-                    res = self.robot.ik(G, here, collision_free=True, starts=self.backend.ik_starts)
-                    if res.success and not Collisions(self.robot, here)(res.q):
-                        yield res.q, C, F, G, None, u
+        self.backend.hold(self.backend.held_tool(robot, state), state, mode)
+        for C, F, d in other_engages(self.backend, body, target, state, mode):
+            G = F @ np.linalg.inv(C)
+            self.backend.place(state)
+            here = self.q_now()
+            res = self.robot.ik(G, here, collision_free=True, starts=self.backend.ik_starts)
+            if res.success and not Collisions(self.robot, here)(res.q):
+                yield res.q, C, F, G, None, d
 
     def _matched_stroke(self, body: str, target: str, state: State, mode: str, start, goal):
         """The stroke whose end the planner checked (canReachPose: the contact behind the body arrived at the

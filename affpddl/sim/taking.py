@@ -21,13 +21,13 @@ from affpddl.model.state import State
 from affpddl.semattach.contract import GRASP
 from affpddl.semattach.hand import HeldTool
 from affpddl.semattach.motions import Collisions, Motion, execute, frame_along, plan
+from affpddl.semattach.graspplan import LIFT
 from affpddl.semattach.strokeplan import APPROACHES, RETREAT
 
 CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
 RRT_TRIES = 3  # approach candidates given to the RRT when none is joined by straight segments
 RRT_ITERATIONS = 300  # per approach candidate (a feasible one is found in a few dozen)
 APPROACH_SPEED = 0.08  # m/s of the gripper on an approach line
-LIFT = 0.15
 PUT_DOWN = 0.01  # m above where it was taken from that a tool is let go
 
 
@@ -79,7 +79,15 @@ class Taking:
         if not self.go(g.q_pre):
             return False
         self.sim.reach_around(tool)  # the open fingers pass around the part they close on
-        path = self.sim.linear_path(self.robot, None, g.pick, n=25, check_model_collisions=False)
+        # the grasp's checked motions (graspplan.py): its line into the grasp pose, else its configuration
+        # directly; then its lift
+        planned = self.backend.grasp_motion(tool, g)
+        path = None
+        if planned is not None and planned.grasp_line is not None:
+            path = self.sim.to_sim_angles(self.robot, planned.grasp_line.angles)
+            self.ran.append(("grasp line", planned.grasp_line.angles))
+        elif planned is None:
+            path = self.sim.linear_path(self.robot, None, g.pick, n=25, check_model_collisions=False)
         if path is not None:
             moved = self._glide(path, float(np.linalg.norm(g.pick[:3, 3] - self.sim.gripper_pose()[:3, 3])))
         else:  # no continuous IK along the line (a limit on the way): the grasp's own configuration, directly
@@ -91,7 +99,16 @@ class Taking:
         self.mode = mode
         self.grasps[tool] = g
         self._pin(tool, held, g)
+        if planned is not None and float(np.max(np.abs(self.q_now_angles() - planned.lift.angles[0]))) < 0.01:
+            self.ran.append(("lift", planned.lift.angles))
+            lift = self.sim.to_sim_angles(self.robot, planned.lift.angles)
+            return self._glide(lift, float(self.robot.fk(self.robot.from_angles(planned.lift.angles[-1]))[2, 3]
+                                           - self.robot.fk(planned.q_grasp)[2, 3]))
         return self._lift(g.pick)
+
+    def q_now_angles(self) -> np.ndarray:
+        """The arm's measured joint values in the robot model's order."""
+        return np.asarray(self.sim.arm_angles())[self.to_model]
 
     def _glide(self, path, length: float) -> bool:
         """Move along a Cartesian line's checked waypoints (`SimWorld.linear_path`) at APPROACH_SPEED, the
