@@ -3,14 +3,15 @@
 A stroke engages the body with the end effector's contact and moves the contact along the motion until the body
 is at the target.  First the stroke the planner checked (`GeometricBackend.stroke_motion`, affpddl.semattach.
 strokeplan: the same waypoints when the observed world is the one it was checked in, else the same function's
-answer for the observed world): its approach, its stroke line, its retreat, as they are.  When it cannot be
-approached from where the arm is, the strokes tried, in order: the one the planner checked (its end, begun where the body is
-now), the engage it checked, the end effector's other engage frames on the body for the same motion, then those
-frames turned about the vertical by YAWS (the shaft swung aside), up to STROKES; each must be collision-free in the
-model with a held tool also clear of the robot's own links, and its engage pose approachable.  The engage gap is
-closed before the body moves and a region entered OVERSHOOT beyond its centre (or up to SHORTER short of it
-where the arm's reach ends); a stroke that leaves the body short is followed by another from where it is then, up
-to STROKE_TRIES.  After a stroke the contact is taken off the body (a push backs off, a hook is lifted).
+answer for the observed world): its approach, its stroke line and its retreat, run as they are (each recorded in
+the executor's `ran`).  When that stroke cannot be approached from where the arm is, the strokes tried, in order:
+the one the planner checked (its end, begun where the body is now), the engage it checked, the end effector's
+other engage frames on the body for the same motion (strokeplan.other_engages: turned about the vertical by YAWS,
+the shaft swung aside, up to STROKES); each must be collision-free in the model with a held tool also clear of the
+robot's own links, its stroke line must pass (strokeplan.stroke_line: the engage gap closed before the body moves,
+a region entered OVERSHOOT beyond its centre or up to SHORTER short of it where the arm's reach ends) and its
+engage pose must be approachable.  A stroke that leaves the body short is followed by another from where it is
+then, up to STROKE_TRIES.  After a stroke the contact is taken off the body (a push backs off, a hook is lifted).
 
 `Stroking` is a mixin of `Executor` (affpddl.sim.execute); it uses `Taking`'s moves (affpddl.sim.taking).
 """

@@ -3,8 +3,9 @@
 Every move is planned in the planner's robot model (the backend's, with what the hand holds) and carried out in
 the simulated world (affpddl.sim.world.SimWorld) with physics: joint-space paths of the motion model
 (`motions.plan` / `motions.execute`: straight segments, a carrying pose CARRY above, RRT-Connect), Cartesian lines
-(`SimWorld.linear_path` / `move_linear`) for approaches, lifts by LIFT and put-downs.  A grasp takes the tool as
-planned and pins it in the backend (`GeometricBackend.pinned`) while it is held; a tool let go is first put back
+(`SimWorld.linear_path` / `move_linear`, the model's one line solver) for approaches, lifts by LIFT and put-downs.
+A grasp takes the tool as planned, along the grasp line and the lift Augment checked (`GeometricBackend.
+grasp_motion`, affpddl.semattach.graspplan), and pins it in the backend (`GeometricBackend.pinned`) while it is held; a tool let go is first put back
 where it was taken from, PUT_DOWN above its support (affpddl.sim.execute's docstring says why).
 
 `Taking` is a mixin of `Executor` (affpddl.sim.execute), whose state it uses: the domain, problem, backend and
