@@ -25,9 +25,10 @@ from .contract import GRASP, POSE, PUSH
 from .kinematics import pose_matrix
 from .motions import FINGERTIP, PITCHES, frame_along
 from .graspplan import GraspMotion, check_grasp
-from .strokeplan import MotionFailure, StrokeMotion, check_engage, check_stroke, checked_in, other_engages
+from .strokeplan import (MotionFailure, StrokeMotion, check_engage, check_stroke, checked_in, held_start, horizontal,
+                         other_engages)
 
-STROKE_ENDS = 4  # ends of a stroke (IK solutions at the arrived body) whose whole stroke is checked, at most
+ALIGNED = math.cos(math.radians(20.0))  # a stroke whose direction is farther than this from the body's way is not tried
 
 
 class Reach:
@@ -165,36 +166,50 @@ class Reach:
         if body is None or self.relaxed:
             self._memo[key] = self._first_solution(frames, contacts)
         else:
-            self._memo[key] = self._checked_end(body, where, state, arrived, mode, frames, contacts, key)
+            self._memo[key] = self._checked_end(body, where, state, arrived, mode, frames, contacts, key, k)
         return self._memo[key]
 
     def _checked_end(self, body: str, where: str, state: State, arrived: State, mode: str, frames, contacts,
-                     key: tuple):
-        """The first end (q, contact, frame) among the solutions at `frames` (in order, the arrived state placed)
-        when a stroke bringing the body there from its pose in `state` is feasible (strokeplan.check_stroke), the
-        strokes tried in the executor's order: those ending as the first STROKE_ENDS solutions do, then the
-        body's other engage frames (strokeplan.other_engages).  The first feasible StrokeMotion is kept under
-        ("stroke",) + key for `stroke_motion`.  None: no solution, or no stroke is feasible (the first failure
-        kept for explain: `motion_failures`)."""
-        first_end, failure = None, None
-        for tries, end in enumerate(self._solutions(frames, contacts, arrived)):
-            if tries >= STROKE_ENDS:
-                break
-            first_end = first_end or end
-            motion = check_stroke(self, body, where, state, mode, end)
-            if isinstance(motion, StrokeMotion):
-                self._kept_stroke(key, motion)
-                return first_end
-            failure = failure or motion
-        if first_end is None:
+                     key: tuple, k: int | None):
+        """The first end (q, contact, frame) among the solutions at `frames` (the arrived state placed) when a
+        stroke bringing the body there from its pose in `state` is feasible, the strokes tried in the executor's
+        order: the one ending as that solution does (strokeplan.check_stroke), the engage of the body's own
+        reach check (candidate k) where it moves the body the target's way, then the body's other engage frames
+        (strokeplan.other_engages).  The first feasible StrokeMotion is kept under ("stroke",) + key for
+        `stroke_motion`.  None: no solution, or no stroke is feasible (the first failure kept for explain:
+        `motion_failures`)."""
+        end = next(iter(self._solutions(frames, contacts, arrived)), None)
+        if end is None:
             return None
-        for C, F, d in other_engages(self, body, where, state, mode):
-            motion = check_engage(self, body, where, state, mode, None, C, F, d)
-            if isinstance(motion, StrokeMotion):
-                self._kept_stroke(key, motion)
-                return first_end
-        self._motion_failed(failure)
-        return None
+        motion = check_stroke(self, body, where, state, mode, end)
+        failure = None if isinstance(motion, StrokeMotion) else motion
+        if failure is not None:
+            motion = self._reach_engage(body, where, state, mode, k)
+        if not isinstance(motion, StrokeMotion):
+            # the executor's other strokes: IK seeded where the arm is when the stroke begins (strokeplan.held_start)
+            seed = held_start(self) if self.hand.grasp is not None else None
+            motion = next((m for C, F, d in other_engages(self, body, where, state, mode)
+                           for m in [check_engage(self, body, where, state, mode, seed, C, F, d,
+                                                  starts=self.ik_starts)]
+                           if isinstance(m, StrokeMotion)), None)
+        if motion is None:
+            self._motion_failed(failure)
+            return None
+        self._kept_stroke(key, motion)
+        return end
+
+    def _reach_engage(self, body: str, where: str, state: State, mode: str, k: int | None):
+        """The stroke from the engage of the body's own reach check (candidate k), when its motion takes the body
+        within ALIGNED of the target's way; else None."""
+        sol = self._reach_one(body, self.robot_name, state, mode, k)
+        if sol is None:
+            return None
+        q, C, F = sol
+        u = self.target_pose(body, where, state)[:3, 3] - self.pose_of(body, state)[:3, 3]
+        u[2] = 0.0
+        if float(np.linalg.norm(u)) < 1e-6 or float(horizontal(F) @ (u / np.linalg.norm(u))) < ALIGNED:
+            return None
+        return check_engage(self, body, where, state, mode, q, C, F, horizontal(F))
 
     def _solutions(self, frames: list[np.ndarray], contacts: list[np.ndarray], state: State):
         """(q, contact, frame) of every collision-free IK solution putting a contact on a frame, in

@@ -178,8 +178,8 @@ def horizontal(F: np.ndarray) -> np.ndarray:
 def check_stroke(backend, body: str, target: str, state, mode: str, end, *, start_q=None):
     """The stroke of `body` to `target` in `state` that ends as `end` (q1, C, F1) does: a StrokeMotion, or the
     MotionFailure of its first infeasible motion (module docstring).  `start_q`: the arm's configuration the
-    motions start from (the tool-against-robot pairs checked are those apart there); None: the grasp the tool is
-    held by (its configuration at the grasp), else the engage's."""
+    motions start from (the tool-against-robot pairs checked are those apart there); None: the held tool's
+    (`held_start`), the engage's for the bare hand."""
     q1, C, F1 = end
     start = backend.pose_of(body, state)[:3, 3]
     goal = backend.target_pose(body, target, state)[:3, 3]
@@ -216,25 +216,40 @@ def other_engages(backend, body: str, target: str, state, mode: str):
                 yield C, F, u
 
 
-def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F, d, *, start_q=None):
+def held_start(backend):
+    """Where the arm is when a stroke with the held tool begins, as the executor has it: at the end of the lift
+    after the grasp (graspplan.GraspMotion), else at the grasp's configuration."""
+    grasp = backend.hand.grasp
+    motion = backend.grasp_motion(backend.hand.tool, grasp) if getattr(grasp, "pick", None) is not None else None
+    if motion is not None:
+        return backend.robot.from_angles(motion.lift.angles[-1])
+    return getattr(grasp, "q", None)
+
+
+def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F, d, *, start_q=None,
+                 starts: int | None = None):
     """The stroke engaging the body with contact C on frame F (the body where `state` has it) and moving along
     d: a StrokeMotion or the MotionFailure of its first infeasible motion.  `q_seed` seeds the engage's IK (None:
-    the IK's own starts)."""
+    the IK's own starts), with `starts` starts (None: the IK's default when seeded)."""
     robot = backend.robot
     what = f"{mode} of {body} to {target}"
     start = backend.pose_of(body, state)[:3, 3]
     goal = backend.target_pose(body, target, state)[:3, 3]
     G = F @ np.linalg.inv(C)
     backend.place(state)
-    res = robot.ik(G, q_seed, collision_free=True) if q_seed is not None else \
-        robot.ik(G, collision_free=True, starts=backend.ik_starts)
+    if starts is not None:
+        res = robot.ik(G, q_seed, collision_free=True, starts=starts)
+    elif q_seed is not None:
+        res = robot.ik(G, q_seed, collision_free=True)
+    else:
+        res = robot.ik(G, collision_free=True, starts=backend.ik_starts)
     if not res.success:
         return MotionFailure(ENGAGE, what, f"no collision-free configuration at the engage pose ({res.reason}, "
                                            f"error {res.error:.4f} m)")
     q = res.q
     if start_q is None:
-        grasp = backend.hand.grasp
-        start_q = grasp.q if grasp is not None and getattr(grasp, "q", None) is not None else q
+        start_q = held_start(backend) if backend.hand.grasp is not None else None
+        start_q = q if start_q is None else start_q
     collides = Collisions(robot, start_q)  # the body in place
     if collides(q):
         return MotionFailure(ENGAGE, what, f"the engage configuration collides: {collides.pairs(q)[:3]}")

@@ -24,12 +24,12 @@ import numpy as np
 
 from affpddl.model.state import State
 from affpddl.semattach.motions import Collisions
+from affpddl.semattach.reach import ALIGNED
 from affpddl.semattach.contract import PUSH
 from affpddl.semattach.strokeplan import (RETREAT, STROKE_WAYPOINTS, StrokeMotion, approach_offsets, other_engages,
                                           stroke_ends, stroke_line)
 
 STROKE_TRIES = 2  # strokes of one push or pull action, each from where the last left the body
-ALIGNED = math.cos(math.radians(20.0))  # a stroke whose direction is farther than this from the body's way is not tried
 
 
 class Stroking:
