@@ -138,9 +138,9 @@ def test_statics_drive_the_join_not_the_cross_product(monkeypatch):
         return original(self, node, s)
 
     monkeypatch.setattr(ground_module._Grounder, "inst", counting)
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: a loaded machine does not change it
     task = grounded(ROADS, roads_problem(200))
-    assert time.perf_counter() - t0 < 5
+    assert time.process_time() - t0 < 5
     assert len(seen) <= 200  # one precondition instance per path of two roads (198)
     assert len(task.actions) == 99  # from c0 by steps of two: c0->c2, c2->c4, ...
 

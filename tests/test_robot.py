@@ -167,10 +167,10 @@ def test_ik_reaches_reachable_targets(fetch):
 def test_ik_rejects_an_unreachable_target_fast(fetch):
     far = T(1.30, 0.0, 0.811)  # the can in the channel scene (notes/geometry.md): out of reach
     fetch.ik(far)
-    t = time.perf_counter()
+    t = time.process_time()  # CPU time: a loaded machine does not change it
     for _ in range(100):
         res = fetch.ik(far)
-    per_call = (time.perf_counter() - t) / 100
+    per_call = (time.process_time() - t) / 100
     assert not res.success and res.reason == "out of reach"
     assert per_call < 1e-3  # screened, not iterated (tens of ms when iterated)
     assert fetch.can_possibly_reach([0.9, 0.0, 0.9])

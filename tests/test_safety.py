@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import site
 import subprocess
 import sys
@@ -61,7 +62,12 @@ RUNNER = textwrap.dedent('''
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
     done = list(seen)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB
+    # the peak of this process's own memory (kB): /proc's VmHWM, of the memory map since exec; ru_maxrss would
+    # also count the parent's peak (Linux carries it over exec, and subprocess forks a large pytest worker)
+    try:
+        peak = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     json.dump({"code": code, "peak_kb": peak, "seen": done, "path": sys.path}, report)
     report.close()
 ''')
@@ -138,9 +144,10 @@ def bomb(tmp_path):
 def test_a_billion_laughs_urdf_in_a_scene_is_refused_at_once_in_little_memory(bomb):
     assert (bomb / "bomb.urdf").stat().st_size < 2000
     for command in ("check", "plan"):
-        start = time.monotonic()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         report, proc = run_cli(bomb, command, "arm.pddl", "bomb.pddl", cwd=bomb, memory_gb=4.0)
-        seconds = time.monotonic() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the command's CPU time, not the machine's load
+        seconds = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
         assert report["code"] == exitcodes.BAD_INPUT, proc.stderr
         lines = proc.stderr.splitlines()
         assert lines[0] == (
@@ -158,10 +165,10 @@ def test_the_robot_model_refuses_a_billion_laughs_urdf_before_pinocchio_reads_it
     from affpddl.semattach.kinematics import RobotModel
 
     robot = Robot("r", None, "bomb.urdf", Pose(), (), ("arm_joint",), "tip")
-    start = time.monotonic()
+    start = time.process_time()  # CPU time: a loaded machine does not change it
     with pytest.raises(DiagnosticError) as caught:
         RobotModel.from_scene(robot, bomb)
-    assert time.monotonic() - start < 1.0
+    assert time.process_time() - start < 1.0
     (diagnostic,) = caught.value.diagnostics
     assert diagnostic.headline().startswith(f"{bomb / 'bomb.urdf'}:2:1: error: this URDF file has a <!DOCTYPE")
 
