@@ -40,9 +40,9 @@ def test_a_grasp_whose_lift_failed_lets_go_before_the_replan(monkeypatch):
     lift = taking.Taking._lift
     calls = []
 
-    def first_lift_fails(self, pose):
+    def first_lift_fails(self, pose, *planned):
         calls.append(self.sim.held())
-        return False if len(calls) == 1 else lift(self, pose)
+        return False if len(calls) == 1 else lift(self, pose, *planned)
 
     monkeypatch.setattr(taking.Taking, "_lift", first_lift_fails)
     outcome = affpddl.simulate(task, replans=1)
@@ -59,11 +59,11 @@ def test_a_pick_whose_lift_failed_lets_go_before_the_replan(monkeypatch):
     lift = taking.Taking._lift
     failed = []
 
-    def first_can_lift_fails(self, pose):
+    def first_can_lift_fails(self, pose, *planned):
         if self.sim.held() == "can" and not failed:
             failed.append(True)
             return False
-        return lift(self, pose)
+        return lift(self, pose, *planned)
 
     monkeypatch.setattr(taking.Taking, "_lift", first_can_lift_fails)
     outcome = affpddl.simulate(task, replans=1)

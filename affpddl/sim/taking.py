@@ -100,12 +100,7 @@ class Taking:
         self.mode = mode
         self.grasps[tool] = g
         self._pin(tool, held, g)
-        if planned is not None and float(np.max(np.abs(self.q_now_angles() - planned.lift.angles[0]))) < 0.01:
-            self.ran.append(("lift", planned.lift.angles))
-            lift = self.sim.to_sim_angles(self.robot, planned.lift.angles)
-            return self._glide(lift, float(self.robot.fk(self.robot.from_angles(planned.lift.angles[-1]))[2, 3]
-                                           - self.robot.fk(planned.q_grasp)[2, 3]))
-        return self._lift(g.pick)
+        return self._lift(g.pick, planned)
 
     def q_now_angles(self) -> np.ndarray:
         """The arm's measured joint values in the robot model's order."""
@@ -128,8 +123,14 @@ class Taking:
                                              {k: held.contacts[k] for k in same if k in held.contacts})
         self.backend.hand.refresh()  # attach the pinned grasp's geometry on the next check
 
-    def _lift(self, pose: np.ndarray) -> bool:
-        """Straight up from pose by LIFT, or less where the arm's reach ends below that."""
+    def _lift(self, pose: np.ndarray, planned=None) -> bool:
+        """Straight up from pose: along the grasp's checked lift (`planned`, graspplan.py) when the arm is where
+        it begins; otherwise by LIFT, or less where the arm's reach ends below that."""
+        if planned is not None and float(np.max(np.abs(self.q_now_angles() - planned.lift.angles[0]))) < 0.01:
+            self.ran.append(("lift", planned.lift.angles))
+            lift = self.sim.to_sim_angles(self.robot, planned.lift.angles)
+            return self._glide(lift, float(self.robot.fk(self.robot.from_angles(planned.lift.angles[-1]))[2, 3]
+                                           - self.robot.fk(planned.q_grasp)[2, 3]))
         for h in (LIFT, 0.6 * LIFT, 0.3 * LIFT):
             lift = pose.copy()
             lift[2, 3] += h
