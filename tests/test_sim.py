@@ -409,9 +409,13 @@ def test_a_planned_tree_fits_a_screen_and_collapses_into_its_ppas(tmp_path):
 
     domain, problem = ROOT / "domains/tooluse.pddl", ROOT / "problems/pull-then-push.pddl"
     task = load(domain, problem)
-    result = Expander(task.domain, task.problem, backend_for(task.domain, task.problem, domain, problem, False)).solve()
-    full = tree_png(result.tree, tmp_path / "full.png")
+    backend = backend_for(task.domain, task.problem, domain, problem, False)
+    plain = Expander(task.domain, task.problem, backend, alternatives=1).solve()  # the tree without alternatives
+    full = tree_png(plain.tree, tmp_path / "full.png")
     assert full.size[0] <= 2400 and full.size[1] <= 1080, full.size
+    # the default tree also keeps an alternative pull (to the second sampled pose): wider when drawn in full,
+    # it still fits a screen with its PPAs collapsed
+    result = Expander(task.domain, task.problem, backend).solve()
     collapsed = tree_png(result.tree, tmp_path / "collapsed.png", collapse=True)
     assert collapsed.size[0] <= 1920 and collapsed.size[1] <= 1080, collapsed.size
     svg = ET.fromstring(tree_svg(result.tree, collapse=True).encode("utf-8"))

@@ -71,22 +71,33 @@ class _Box:
 
 @dataclass(frozen=True)
 class _PPA:
-    post: tuple[bt.Node, ...]
+    post: tuple[tuple[bt.Node, ...], ...]  # the first's postconditions (all must hold), then each alternative's
     pre: tuple[bt.Node, ...]
     action: bt.Node
     brought_down: tuple[bt.Node, ...]
     attempts: int
+    alternatives: tuple[bt.Node, ...] = ()  # the actions of the alternatives, in their rank (their pre in `pre`)
+
+
+def _chain(chain: bt.Node) -> tuple[tuple[bt.Node, ...], bt.Node] | None:
+    """(preconditions, action) of a PPA's chain: the action alone, or ReactiveSequence(pre..., action)."""
+    if isinstance(chain, bt.Action):
+        return (), chain
+    if isinstance(chain, bt.Sequence) and chain.reactive and chain.children and isinstance(chain.children[-1], bt.Action):
+        return tuple(chain.children[:-1]), chain.children[-1]
+    return None
 
 
 def _as_ppa(node: bt.Node) -> _PPA | None:
-    """The PPA a node is (bt.ppa's shape: ReactiveFallback(post, [Retry]([Sequence](ReactiveSequence(pre...,
-    action), brought_down...)))), or None."""
-    if not (isinstance(node, bt.Fallback) and node.reactive and len(node.children) == 2):
+    """The PPA a node is (bt.ppa's shape: ReactiveFallback(post, [post of an alternative...], [Retry]([Sequence](
+    chain, brought_down...))), a chain being ReactiveSequence(pre..., action) or the action alone, and the chains
+    of the first and its alternatives a Fallback with memory), or None."""
+    if not (isinstance(node, bt.Fallback) and node.reactive and len(node.children) >= 2):
         return None
-    post_node, chain = node.children
-    post = tuple(post_node.children) if (isinstance(post_node, bt.Sequence) and post_node.name == "PostConditionTree") \
-        else (post_node,)
-    if not all(isinstance(p, (bt.Condition, bt.Inverter)) for p in post):
+    *post_nodes, chain = node.children
+    post = tuple(tuple(n.children) if (isinstance(n, bt.Sequence) and n.name == "PostConditionTree") else (n,)
+                 for n in post_nodes)
+    if not all(isinstance(p, (bt.Condition, bt.Inverter)) for group in post for p in group):
         return None
     attempts = 1
     if isinstance(chain, bt.RetryUntilSuccessful):
@@ -95,11 +106,12 @@ def _as_ppa(node: bt.Node) -> _PPA | None:
     if isinstance(chain, bt.Sequence) and not chain.reactive and chain.children and \
             isinstance(chain.children[0], (bt.Sequence, bt.Action)):
         chain, brought = chain.children[0], tuple(chain.children[1:])
-    if isinstance(chain, bt.Action):
-        return _PPA(post, (), chain, brought, attempts)
-    if isinstance(chain, bt.Sequence) and chain.reactive and chain.children and isinstance(chain.children[-1], bt.Action):
-        return _PPA(post, tuple(chain.children[:-1]), chain.children[-1], brought, attempts)
-    return None
+    chains = chain.children if isinstance(chain, bt.Fallback) and not chain.reactive else (chain,)
+    parsed = [_chain(c) for c in chains]
+    if not parsed or any(c is None for c in parsed):
+        return None
+    pre = tuple(p for c in parsed for p in c[0])
+    return _PPA(post, pre, parsed[0][1], brought, attempts, tuple(c[1] for c in parsed[1:]))
 
 
 def _describe(node: bt.Node) -> tuple[str, str, str]:
@@ -130,8 +142,10 @@ def _leaf_text(node: bt.Node) -> str:
 def _build(node: bt.Node, path: str, depth: int, collapse: bool) -> _Box:
     ppa = _as_ppa(node) if collapse else None
     if ppa is not None:  # one box: its postconditions, its action; its preconditions below it
-        lines = tuple(("? " if k == 0 else "∧ ") + _leaf_text(p) for k, p in enumerate(ppa.post))
+        lines = tuple(("∧ " if k else "? " if g == 0 else "∨ ") + _leaf_text(p)
+                      for g, group in enumerate(ppa.post) for k, p in enumerate(group))
         lines += ("⇐ " + bt.label(ppa.action) + (f"  ↻ {ppa.attempts}" if ppa.attempts != 1 else ""),)
+        lines += tuple("else ⇐ " + bt.label(a) for a in ppa.alternatives)
         lines += tuple("then " + bt.label(a) for a in ppa.brought_down)
         w = max(len(line) for line in lines) * CHAR_W + 18.0
         box = _Box(None, path, "ppa", "", node.name or "", w, 8.0 + 16.0 * len(lines), depth, lines=lines)
@@ -235,6 +249,7 @@ LEGEND = (
     ("condition", "", "condition (checked)"),
     ("action", "", "action (run)"),
     ("ppa", "", "a PPA collapsed: ? its postconditions  ⇐ its action"),
+    ("note", "", "    (∨ an alternative's postconditions, else ⇐ the alternative's action)"),
     ("note", "", "*n: the node stands for the node n it links to (a dependent sibling"),
     ("note", "", "    kept as a postcondition, or an action brought down after another)"),
 )
