@@ -47,10 +47,11 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 import pinocchio as pin
 
-from .gripper import CONTACTS, FLIP, SIDE_HOLD, GripperSpec, gripper_spec
+from .gripper import CONTACTS, FLIP, GripperSpec, gripper_spec
 from .kinematics import RobotModel, coal
-from .kinematics.frames import coal_tf, rx, rz, se3, tx
-from .kinematics.ik import ROT_SCALE, Solver, Stats, solver
+from .kinematics.frames import coal_tf, rx, se3, tx
+from .kinematics.ik import ROT_SCALE, Stats, solver
+from .sidehold import side_reach
 
 
 Scene = Sequence[tuple[str, object, np.ndarray]]
@@ -210,7 +211,7 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
        about it free — from the end-on lever up: ``side_lever``. The wrist then stands beside the tool instead
        of behind it, so the side hold needs a longer lever (Fetch, torso 0.2, at 0.84 m: gripper_link reaches
        x ≈ 1.09 end-on but ≈ 0.79 turned so, 0.30 m less). judge asks side holds for ``side_need``. The
-       rotations about the axis are the wrist's pitch (top-down, 70°, 45°, 25°, level; `_SIDE_ANGLES`), and the
+       rotations about the axis are the wrist's pitch (top-down, 70°, 45°, 25°, level; `sidehold.SIDE_ANGLES`), and the
        tool's axis may sit up to the gripper's ``side_depth`` toward the fingertips, as a side grasp holds it
        (a wrist pitched down at a table's height then keeps its fingers off the table): ``side_depth``,
        ``side_pitch``. This also runs when the end-on loops found no collision-free arm (``end_on_free``
@@ -409,7 +410,7 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
     # ---- extension: the side hold's lever
     side_lever, side_q, side_depth, side_pitch = None, None, 0.0, None
     if side and len_ok:
-        sr = _side_reach(sv, tips[kf], t0 + dl_final, q_free if q_free is not None else q, tol=tol,
+        sr = side_reach(sv, tips[kf], t0 + dl_final, q_free if q_free is not None else q, tol=tol,
                          rot_tol=rot_tol, gamma=gamma, max_iter=max_iter, max_lever=t0 + max_length,
                          clear_step=clear_step, clear_tol=clear_tol, starts=starts, arm_clearance=arm_clearance,
                          stats=stats, depths=(0.0, 0.02, spec.side_depth))
@@ -441,121 +442,3 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
                      spec, True, replace(stats, seconds=time.perf_counter() - t_start),
                      None if side_lever is None else float(side_lever), side_q, float(side_depth), side_pitch,
                      q_free is not None)
-
-
-# rotations of a side hold about the tool's axis (gripper z), tried in turn; for a level tool the wrist's pitch is
-# 90° - |a| (0: top-down, ±π/4: 45°, ±π/2: level beside the tool); the last four add pitches of 70° and 25°
-_SIDE_ANGLES = (0.0, math.pi / 4, -math.pi / 4, math.pi / 2, -math.pi / 2, 3 * math.pi / 4, -3 * math.pi / 4, math.pi,
-                math.radians(20.0), -math.radians(20.0), math.radians(65.0), -math.radians(65.0))
-
-
-@dataclass(frozen=True)
-class SideReach:
-    """The side hold's lever at the hardest target (`_side_reach`)."""
-
-    lever: float  # inf: no side hold reaches it
-    q: np.ndarray | None
-    reason: str
-    depth: float = 0.0  # the tool's axis this far toward the fingertips (gripper +x) from gripper_link
-    pitch: float | None = None  # the gripper's x below the horizontal (rad)
-
-
-def _pitch_of(sv: Solver, q: np.ndarray) -> float:
-    sv.stats.fk += 1
-    pin.forwardKinematics(sv.m, sv.d, q)
-    x = pin.updateFramePlacement(sv.m, sv.d, sv.fid).rotation[:, 0]
-    return float(math.asin(max(-1.0, min(1.0, -float(x[2])))))
-
-
-def _side_reach(sv: Solver, tip: np.ndarray, L0: float, q0: np.ndarray, *, tol: float, rot_tol: float,
-                gamma: float, max_iter: int, max_lever: float, clear_step: float, clear_tol: float, starts: int,
-                arm_clearance: bool, stats: Stats, depths: Sequence[float] = (0.0,)) -> SideReach:
-    """The side hold's lever at the hardest target (`tip`: the engage target with x along the approach axis):
-    Algorithm 1's length loop from L0 (the end-on lever) with the gripper's z along the approach axis, then its
-    arm-clearance extension over rotations about that axis (the wrist's pitch, `_SIDE_ANGLES`) and over `depths`
-    (the tool's axis that far toward the fingertips, as a side grasp may hold it: a wrist pitched down over a
-    table stands higher by as much, which keeps the fingers off the table when the contact is at the height of
-    an object lying on it). Depth 0 at every rotation is tried before any other depth."""
-
-    def goal_T(L: float, a: float = 0.0, depth: float = 0.0) -> np.ndarray:
-        return tip @ tx(-L) @ SIDE_HOLD @ rz(a) @ tx(-depth)
-
-    L, q, it, warm, grew, err = L0, q0, 0, False, 0, math.inf
-    while True:
-        g = se3(goal_T(L))
-        prev = err
-        lb = sv.screen(g)
-        if lb > tol:
-            stats.screened += 1
-            err = lb
-        else:
-            seeds = [q] if warm else sv.seeds(q, 2, starts)
-            q, pe, re = sv.best_of(g, seeds, "zaxis", tol=tol * 0.1, rot_tol=rot_tol * 0.5)
-            err = 0.0 if (pe < tol / 2 and re < rot_tol / 2) else pe + ROT_SCALE * re
-            warm = True
-        if err <= tol / 2:
-            break
-        grew = grew + 1 if err > prev + 1e-6 else 0
-        if it >= max_iter or L > max_lever or grew >= 5:
-            return SideReach(math.inf, None, f"side hold: the lever did not converge (L = {L:.3f} m, error "
-                                             f"{err:.4f} m): no side hold reaches the hardest target")
-        L += gamma * err
-        it += 1
-    L_reach = L
-
-    def free_at(L_: float, hint):
-        sv.stats.fk += 1
-        pin.forwardKinematics(sv.m, sv.d, q)
-        xq = pin.updateFramePlacement(sv.m, sv.d, sv.fid).rotation[:, 0]
-        G0 = goal_T(L_)
-        a_q = math.atan2(float(xq @ G0[:3, 1]), float(xq @ G0[:3, 0]))  # q's own rotation about the axis first
-        seeds = ([hint] if hint is not None else []) + [q] + sv.seeds(None, 0, 2)
-        best, pairs = math.inf, []
-        for depth in depths:
-            for a in (a_q,) + _SIDE_ANGLES:
-                qf, e, pp, _ = sv.free_ik(goal_T(L_, a, depth), seeds, (0.0,), tol, rot_tol)
-                if qf is not None:
-                    return qf, 0.0, [], depth
-                best, pairs = min(best, e), pairs or pp
-        return None, best, pairs, 0.0
-
-    q_free, e_ik, pairs, depth = free_at(L, None)
-    extra = f"{L - L0:+.2f} m on the end-on lever {L0:.2f} m" + (
-        ": the wrist stands beside the tool, not behind it" if L > L0 + 1e-3 else "")
-
-    def how(qf, d) -> str:
-        p = math.degrees(_pitch_of(sv, qf))
-        return f"the wrist pitched {p:.0f}° down" + (f", the tool {d * 1000:.0f} mm toward the fingertips" if d else "")
-
-    if q_free is not None:
-        return SideReach(L, q_free, f"side hold (tool across the gripper): lever ≥ {L:.2f} m ({extra}; {it} "
-                                    f"iterations; {how(q_free, depth)})", depth, _pitch_of(sv, q_free))
-    if not (arm_clearance and e_ik <= tol):
-        why = f"collides: {', '.join(pairs[:3])}" if e_ik <= tol else f"misses the target by {e_ik:.3f} m"
-        return SideReach(math.inf, None, f"side hold: no collision-free arm configuration at lever {L:.2f} m "
-                                         f"(the arm {why})")
-    lo_, hi_, q_hi, d_hi, out = L, None, None, 0.0, 0
-    while lo_ + clear_step <= max_lever:
-        cand = lo_ + clear_step
-        qc, ec, _, dc = free_at(cand, q_hi)
-        if qc is not None:
-            hi_, q_hi, d_hi = cand, qc, dc
-            break
-        out = out + 1 if ec > tol else 0
-        if out >= 2:
-            break
-        lo_ = cand
-    if hi_ is None:
-        return SideReach(math.inf, None, f"side hold: the arm collides ({', '.join(pairs[:3])}) at every lever "
-                                         f"from {L:.2f} m to {lo_:.2f} m")
-    while hi_ - lo_ > clear_tol:
-        mid = (lo_ + hi_) / 2
-        qc, _, _, dc = free_at(mid, q_hi)
-        if qc is not None:
-            hi_, q_hi, d_hi = mid, qc, dc
-        else:
-            lo_ = mid
-    extra = f"{hi_ - L0:+.2f} m on the end-on lever {L0:.2f} m"
-    return SideReach(hi_, q_hi, (f"side hold (tool across the gripper): lever ≥ {hi_:.2f} m ({extra}; reached at "
-                                 f"{L_reach:.2f} m, raised to keep the arm clear of {', '.join(pairs[:3])}; "
-                                 f"{how(q_hi, d_hi)})"), d_hi, _pitch_of(sv, q_hi))
