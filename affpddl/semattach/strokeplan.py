@@ -16,7 +16,9 @@ F1 with the body arrived at the target).  The stroke begins the same way (pitch,
   while the body still ends inside the region — the first of these ends whose line passes;
 - approach: a pre-engage pose APPROACHES away from G along the mode's offsets (a push from behind the contact, a
   pull from above or the side) with a collision-free IK solution and a checked line from it into G, the body in
-  place; none: the joint-space path goes into the engage configuration itself (as the executor then does);
+  place, that ends in the engage configuration, or in another IK branch at G from which the stroke line passes
+  (then the engage is that branch: the stroke begins where the approach ends); none: the joint-space path goes
+  into the engage configuration itself (as the executor then does);
 - retreat: the contact taken off the body from the stroke's end (a push backs off, a hook is lifted or moved back
   off the body's far side), RETREAT or 0.6, 0.3 of it, unchecked for collisions (the executor's retreat).
 
@@ -155,6 +157,33 @@ def approach_candidates(robot, G: np.ndarray, q: np.ndarray, offsets, collides):
                 yield res.q, pre, line
 
 
+SAME_BRANCH = 0.01  # rad: an approach line ending this close (every joint) to the engage configuration ends in it
+
+
+def engage_approach(backend, state, body: str, G: np.ndarray, q: np.ndarray, line: Line, offsets, collides,
+                    stroke_from):
+    """(pre, approach, q, line): the first approach candidate (`approach_candidates`, the body in place) whose
+    line into G ends in the engage configuration q (within SAME_BRANCH), or ends in another IK branch at G from
+    which the stroke line `stroke_from(angles)` (the body out of the way) passes: then the engage is that
+    configuration and the stroke that line, so that the stroke begins where the approach ends (the executor
+    runs them back to back: a joint-space jump between them would be unchecked).  None, None, q, line: no such
+    candidate (the executor's joint-space path goes into q itself)."""
+    robot = backend.robot
+    start = robot.to_angles(q)
+    backend.place(state)
+    for q_pre, _, approach in approach_candidates(robot, G, q, offsets, collides):
+        arrived = np.asarray(approach.angles[-1], dtype=float)
+        gap = (arrived - start + math.pi) % (2 * math.pi) - math.pi
+        if float(np.max(np.abs(gap))) <= SAME_BRANCH:
+            return q_pre, approach, q, line
+        backend.place(state, ignore=(body,))
+        rebased = stroke_from(arrived)
+        backend.place(state)
+        if rebased.ok:
+            return q_pre, approach, robot.from_angles(arrived), rebased
+    return None, None, q, line
+
+
 def retreat_line(robot, q_end: np.ndarray, d: np.ndarray, mode: str) -> Line | None:
     """The contact taken off the body from q_end (module docstring), unchecked for collisions; None: no line."""
     here = robot.fk(q_end)
@@ -254,13 +283,12 @@ def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F
     if collides(q):
         return MotionFailure(ENGAGE, what, f"the engage configuration collides: {collides.pairs(q)[:3]}")
     backend.place(state, ignore=(body,))
-    line = stroke_line(robot, q, stroke_ends(G, d, start, goal, backend.world.regions.get(target)),
-                       Collisions(robot, start_q))
+    ends = stroke_ends(G, d, start, goal, backend.world.regions.get(target))
+    line = stroke_line(robot, q, ends, Collisions(robot, start_q))
     if not line.ok:
         return MotionFailure(STROKE, what, str(line.failure), line.failure)
-    backend.place(state)
-    found = approach_line(robot, G, q, approach_offsets(F, d, mode), collides)
-    pre, approach = found if found is not None else (None, None)
+    pre, approach, q, line = engage_approach(backend, state, body, G, q, line, approach_offsets(F, d, mode),
+                                             collides, lambda a: stroke_line(robot, a, ends, Collisions(robot, start_q)))
     q_end = robot.from_angles(line.angles[-1])
     retreat = retreat_line(robot, q_end, d, mode)
     poses = {b: backend.pose_of(b, state).copy() for b in backend.world.bodies if not backend.is_held(b, state)}
