@@ -136,12 +136,6 @@ def stroke_line(robot, q: np.ndarray, ends: list[np.ndarray], collides) -> Line:
     return first
 
 
-def approach_line(robot, G: np.ndarray, q: np.ndarray, offsets, collides) -> tuple[np.ndarray, Line] | None:
-    """The first pre-engage candidate's (configuration, line into G) (`approach_candidates`), or None."""
-    first = next(approach_candidates(robot, G, q, offsets, collides), None)
-    return None if first is None else (first[0], first[2])
-
-
 def approach_candidates(robot, G: np.ndarray, q: np.ndarray, offsets, collides):
     """The pre-engage candidates (configuration, pose, line into G), in turn: APPROACHES away from G along each
     offset, with a collision-free IK solution seeded by q and a passing line into G (the obstacles as placed)."""
