@@ -263,12 +263,15 @@ SLOT = """(define (problem p{n})
 
 def test_a_spatula_pushes_the_can_through_the_slot_with_its_blade(tmp_path):
     """The push-through-slot layout (problems/push-screwdriver.pddl) with a spatula lying on the stand, its
-    rounded handle overhanging toward the robot: its only flat end is the blade's 3 mm edge."""
+    rounded handle overhanging toward the robot: its only flat end is the blade's 3 mm edge.  The blade is 30 mm
+    wide: a 45 mm blade lies in the 50 mm slot with 2.5 mm a side, less than the clearance the planner keeps
+    around a held tool (motions.CLEARANCE), and the stroke the planner now checks whole (not only its end) puts
+    the blade in the slot."""
     from click.testing import CliRunner
 
     from affpddl.cli import main
 
-    L, blade, width, thick = 0.25, 0.10, 0.045, 0.003
+    L, blade, width, thick = 0.25, 0.10, 0.030, 0.003
     shape = (f"(compound (part (capsule 0.010 {L - 0.02}) :pose ({L / 2} 0 0 0 1.5708 0)) "
              f"(part (box {blade + 0.01} {width} {thick}) :pose ({L + blade / 2 - 0.005} 0 0)))")
     problem = tmp_path / "p1.pddl"
