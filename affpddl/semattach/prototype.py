@@ -51,7 +51,7 @@ from .gripper import CONTACTS, FLIP, GripperSpec, gripper_spec
 from .kinematics import RobotModel, coal
 from .kinematics.frames import coal_tf, rx, se3, tx
 from .kinematics.ik import ROT_SCALE, Stats, solver
-from .sidehold import side_reach
+from .sidehold import first_free, side_reach
 
 
 Scene = Sequence[tuple[str, object, np.ndarray]]
@@ -319,29 +319,13 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
     q_free, e_ik, pairs, roll = free_at(length, None)
     if q_free is None and arm_clearance and e_ik <= tol:
         first_pairs = pairs
-        lo_, hi_, q_hi, hint, out_of_reach = length, None, None, None, 0
-        while lo_ + clear_step <= max_length:  # a linear scan: the collision-free window can be narrow
-            cand = lo_ + clear_step
-            qc, ec, _, ac = free_at(cand, hint)
-            if qc is not None:
-                hi_, q_hi, roll = cand, qc, ac
-                break
-            out_of_reach = out_of_reach + 1 if ec > tol else 0
-            if out_of_reach >= 2:  # twice not even reached (too close to the robot now): more will not help
-                break
-            lo_ = cand
+        hi_, q_hi, ac, scanned = first_free(free_at, length, max_length, clear_step, tol, clear_tol)
         if hi_ is None:
             converged = False
             reasons.append(f"the arm collides ({', '.join(first_pairs[:3])}) at every Δl from {length:.2f} m "
-                           f"to {lo_:.2f} m")
+                           f"to {scanned:.2f} m")
         else:
-            while hi_ - lo_ > clear_tol:
-                mid = (lo_ + hi_) / 2
-                qc, _, _, ac = free_at(mid, q_hi)
-                if qc is not None:
-                    hi_, q_hi, roll = mid, qc, ac
-                else:
-                    lo_ = mid
+            roll = ac
             clear, q_free, e_ik = hi_, q_hi, 0.0
             reasons.append(f"the arm itself collides at Δl = {length:.2f} m ({', '.join(first_pairs[:3])}): "
                            f"Δl raised to {clear:.2f} m to keep it clear (an extension of Algorithm 1)")

@@ -4,6 +4,8 @@ axis (its pitch) and depth in the gripper the arm is collision-free there.
 
 `side_reach(solver, tip, L0, q0, ...)` -> SideReach: Algorithm 1's length loop from the end-on lever L0 with the
 gripper's z along the approach axis, then its arm-clearance extension over SIDE_ANGLES and depths.
+`first_free(free_at, start, limit, ...)`: that extension's search for the least collision-free length, which
+the end-on hold's loop (prototype.py) uses too.
 """
 
 from __future__ import annotations
@@ -42,6 +44,36 @@ def pitch_of(sv: Solver, q: np.ndarray) -> float:
     pin.forwardKinematics(sv.m, sv.d, q)
     x = pin.updateFramePlacement(sv.m, sv.d, sv.fid).rotation[:, 0]
     return float(math.asin(max(-1.0, min(1.0, -float(x[2])))))
+
+
+def first_free(free_at, start: float, limit: float, step: float, reach_tol: float, clear_tol: float):
+    """The arm-clearance extension of Algorithm 1's length loop, for either hold: from `start` (a length at which
+    the arm collides), the least length up to `limit` at which `free_at(length, hint)` -> (q or None, error,
+    pairs, extra) finds a collision-free configuration.  A linear scan by `step` (the collision-free window can
+    be narrow), given up after two lengths in a row the arm does not even reach (error > `reach_tol`: too close
+    to the robot now), then bisection to `clear_tol`.  (length, q, extra, the last length scanned); length, q
+    and extra None when none is free."""
+    lo, hi, q_hi, x_hi, out = start, None, None, None, 0
+    while lo + step <= limit:
+        cand = lo + step
+        qc, ec, _, xc = free_at(cand, None)
+        if qc is not None:
+            hi, q_hi, x_hi = cand, qc, xc
+            break
+        out = out + 1 if ec > reach_tol else 0
+        if out >= 2:
+            break
+        lo = cand
+    if hi is None:
+        return None, None, None, lo
+    while hi - lo > clear_tol:
+        mid = (lo + hi) / 2
+        qc, _, _, xc = free_at(mid, q_hi)
+        if qc is not None:
+            hi, q_hi, x_hi = mid, qc, xc
+        else:
+            lo = mid
+    return hi, q_hi, x_hi, lo
 
 
 def side_reach(sv: Solver, tip: np.ndarray, L0: float, q0: np.ndarray, *, tol: float, rot_tol: float,
@@ -111,27 +143,10 @@ def side_reach(sv: Solver, tip: np.ndarray, L0: float, q0: np.ndarray, *, tol: f
         why = f"collides: {', '.join(pairs[:3])}" if e_ik <= tol else f"misses the target by {e_ik:.3f} m"
         return SideReach(math.inf, None, f"side hold: no collision-free arm configuration at lever {L:.2f} m "
                                          f"(the arm {why})")
-    lo_, hi_, q_hi, d_hi, out = L, None, None, 0.0, 0
-    while lo_ + clear_step <= max_lever:
-        cand = lo_ + clear_step
-        qc, ec, _, dc = free_at(cand, q_hi)
-        if qc is not None:
-            hi_, q_hi, d_hi = cand, qc, dc
-            break
-        out = out + 1 if ec > tol else 0
-        if out >= 2:
-            break
-        lo_ = cand
+    hi_, q_hi, d_hi, scanned = first_free(free_at, L, max_lever, clear_step, tol, clear_tol)
     if hi_ is None:
         return SideReach(math.inf, None, f"side hold: the arm collides ({', '.join(pairs[:3])}) at every lever "
-                                         f"from {L:.2f} m to {lo_:.2f} m")
-    while hi_ - lo_ > clear_tol:
-        mid = (lo_ + hi_) / 2
-        qc, _, _, dc = free_at(mid, q_hi)
-        if qc is not None:
-            hi_, q_hi, d_hi = mid, qc, dc
-        else:
-            lo_ = mid
+                                         f"from {L:.2f} m to {scanned:.2f} m")
     extra = f"{hi_ - L0:+.2f} m on the end-on lever {L0:.2f} m"
     return SideReach(hi_, q_hi, (f"side hold (tool across the gripper): lever ≥ {hi_:.2f} m ({extra}; reached at "
                                  f"{L_reach:.2f} m, raised to keep the arm clear of {', '.join(pairs[:3])}; "
