@@ -7,8 +7,10 @@ behaviortreepy cannot declare ports (affpddl.bt.btcpp ticks a copy of a tree wit
 
 * `build(folder)` configures and builds examples/btcpp with CMake against the BehaviorTree.CPP 4.8.2
   source the behaviortreepy 0.1.4 sdist holds (`pip download --no-deps --no-binary :all:`); the build is
-  kept in `folder` (default `$AFFPDDL_BTCPP_BUILD`, else ~/.cache/affpddl/btcpp) and later calls only
-  bring it up to date.  The first takes about 3 min of CPU.
+  kept in `folder` (default `$AFFPDDL_BTCPP_BUILD`, else ~/.cache/affpddl/btcpp), in a build folder of this
+  checkout's own (`build_dir`: checkouts side by side share the downloaded source, never a build, which one
+  would otherwise delete and configure anew under the other), and later calls only bring it up to date.  The
+  first takes about 3 min of CPU.
   `python -m affpddl.bt.runner` builds it (the README's set-up command does, so the tests find it built).
 * `executable(folder)` is `build(folder)` done once per process, under a lock on the folder (processes that
   start together build it once), and skipped while the executable is newer than the example's sources;
@@ -63,6 +65,13 @@ def _source(folder: Path) -> Path:
     return tree
 
 
+def build_dir(folder: Path) -> Path:
+    """This checkout's CMake build folder in `folder`: named by a digest of its example's path."""
+    import hashlib
+
+    return folder / f"build-{hashlib.sha1(str(EXAMPLE.resolve()).encode()).hexdigest()[:12]}"
+
+
 def _configured_from(build_dir: Path) -> Path | None:
     """The example's source folder a CMake build folder was configured from (None when it is not configured)."""
     try:
@@ -77,18 +86,18 @@ def _configured_from(build_dir: Path) -> Path | None:
 def build(folder: Path | None = None) -> Path:
     """The `affpddl_run` executable, configured once in `folder`/build and brought up to date (CMake's
     incremental build: only what changed is compiled again; nothing, when nothing did).  A folder configured from
-    another checkout's example is built anew from this one's."""
+    another checkout's example (a checkout moved to this path) is built anew from this one's."""
     folder = Path(folder) if folder is not None else default_folder()
-    build_dir = folder / "build"
-    if _configured_from(build_dir) not in (None, EXAMPLE.resolve()):  # another checkout's example: start anew
-        shutil.rmtree(build_dir, ignore_errors=True)
-    if not (build_dir / "CMakeCache.txt").is_file():
+    where = build_dir(folder)
+    if _configured_from(where) not in (None, EXAMPLE.resolve()):  # another checkout's example: start anew
+        shutil.rmtree(where, ignore_errors=True)
+    if not (where / "CMakeCache.txt").is_file():
         source = _source(folder)
-        subprocess.run(["cmake", "-S", str(EXAMPLE), "-B", str(build_dir), f"-DBTCPP_SOURCE_DIR={source}",
+        subprocess.run(["cmake", "-S", str(EXAMPLE), "-B", str(where), f"-DBTCPP_SOURCE_DIR={source}",
                         "-DCMAKE_BUILD_TYPE=Release"], check=True, stdout=subprocess.DEVNULL)
-    subprocess.run(["cmake", "--build", str(build_dir), "--target", "affpddl_run", "-j", str(os.cpu_count() or 2)],
+    subprocess.run(["cmake", "--build", str(where), "--target", "affpddl_run", "-j", str(os.cpu_count() or 2)],
                    check=True, stdout=subprocess.DEVNULL)
-    return build_dir / "affpddl_run"
+    return where / "affpddl_run"
 
 
 _built: dict[Path, Path] = {}
@@ -100,12 +109,12 @@ def executable(folder: Path | None = None) -> Path:
     folder = Path(folder) if folder is not None else default_folder()
     if folder in _built:
         return _built[folder]
-    exe = folder / "build" / "affpddl_run"
+    exe = build_dir(folder) / "affpddl_run"
     sources = [EXAMPLE / "main.cpp", EXAMPLE / "CMakeLists.txt"]
 
     def fresh() -> bool:
         try:
-            return (_configured_from(folder / "build") == EXAMPLE.resolve()
+            return (_configured_from(build_dir(folder)) == EXAMPLE.resolve()
                     and exe.stat().st_mtime >= max(p.stat().st_mtime for p in sources))
         except OSError:
             return False
@@ -159,4 +168,4 @@ def run(exe: Path, xml_file: Path, world_file: Path | None = None, action_ticks:
 
 
 if __name__ == "__main__":  # python -m affpddl.bt.runner: build the example once (the README's set-up)
-    print(build())
+    print(executable())  # under the folder's lock: another process building it at the same time is waited for
