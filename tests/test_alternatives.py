@@ -75,19 +75,10 @@ def test_when_the_first_tool_fails_the_model_runs_the_second_without_re_planning
 
 def test_the_emitted_tree_with_alternatives_loads_in_behaviortree_cpp_and_documents_every_leaf():
     import affpddl
-    import behaviortreepy as btpy
-
-    from affpddl.bt.btcpp import executable_xml
-    from affpddl.bt.xml import nodes_model
+    from btstub import load_succeeding
 
     plan = affpddl.plan(affpddl.load(DOMAIN, PROBLEM))
-    factory = btpy.BehaviorTreeFactory()
-    for kind, node_id, _ in nodes_model(plan.tree):
-        if kind == "Condition":
-            factory.register_simple_condition(node_id, lambda node: btpy.NodeStatus.SUCCESS)
-        else:
-            factory.register_simple_action(node_id, lambda node: btpy.NodeStatus.SUCCESS)
-    factory.create_tree_from_text(executable_xml(plan.tree))
+    load_succeeding(plan.tree)
     umbrella = [n for n in bt.iter_nodes(plan.tree) if isinstance(n, bt.Action) and ("t", "umbrella") in n.ports]
     assert umbrella and {"grasp", "pre_grasp", "tool_in_gripper"} <= {k for k, _ in umbrella[0].ports}
 

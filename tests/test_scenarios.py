@@ -18,12 +18,12 @@ from click.testing import CliRunner
 
 import affpddl
 
-from affpddl.bt.btcpp import executable_xml
-from affpddl.bt.xml import nodes_model, to_xml
+from affpddl.bt.xml import to_xml
 from affpddl.cli import main
 from affpddl.frontend import load
 from affpddl.planner.expansion import Expander
 from affpddl.semattach.interface import backend_for
+from btstub import load_succeeding
 from perturbation import SEEDS, perturbed
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -148,13 +148,7 @@ def test_the_umbrella_is_held_part_way_along_not_at_its_end():
 @pytest.mark.parametrize("name", sorted(PLANNED))
 def test_the_tree_loads_in_behaviortree_cpp(name):
     _, _, result = planned(name)
-    factory = btpy.BehaviorTreeFactory()
-    for kind, node_id, _ports in nodes_model(result.tree):
-        if kind == "Condition":
-            factory.register_simple_condition(node_id, lambda node: btpy.NodeStatus.SUCCESS)
-        else:
-            factory.register_simple_action(node_id, lambda node: btpy.NodeStatus.SUCCESS)
-    tree = factory.create_tree_from_text(executable_xml(result.tree))
+    tree = load_succeeding(result.tree)
     assert tree.tick_once() == btpy.NodeStatus.SUCCESS
 
 
