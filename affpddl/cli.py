@@ -276,10 +276,15 @@ def _write(text: str, output: str | None) -> None:
               help="Keep at most this many verified actions per condition in the tree, in the search's order, so "
                    "that execution falls back to the next when one fails (1: the first only; domains with "
                    "attachments).")
+@click.option("--physics-check", is_flag=True,
+              help="Roll out every stroke the planner keeps in PyBullet (a fresh headless world of the predicted "
+                   "state) and accept it only when the object ends where the action puts it and nothing jams or "
+                   "tips; a rejected stroke gives way to the next candidate.  Off by default: it costs planning "
+                   "time (docs/physics-check.md).")
 @_command
 @_cache_option
 def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float | None, max_expansions: int | None,
-         allow_code: bool, alternatives: int) -> None:
+         allow_code: bool, alternatives: int, physics_check: bool = False) -> None:
     """Plan for PROBLEM in DOMAIN by regression from the goal, and write the behaviour tree.
 
     Exit 0 with a plan; 1 when no plan exists (the reason is printed); 3 when
@@ -301,7 +306,7 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
     parse_seconds = time.perf_counter() - start
     if task.domain.attachments:
         plan = _planned(task, domain, problem, parse_seconds, allow_code, timeout, max_expansions,
-                        alternatives=alternatives)
+                        alternatives=alternatives, physics_check=physics_check)
         _write(_render_api(plan, fmt), output)
         if fmt == "plan" and plan.objects() and output not in (None, "-"):
             companion = str(Path(output).with_suffix(".objects.pddl"))
@@ -330,14 +335,16 @@ def plan(domain: str, problem: str, output: str | None, fmt: str, timeout: float
 
 
 def _planned(task: Task, domain: str, problem: str, parse_seconds: float, allow_code: bool, timeout,
-             max_expansions, ignore_collisions: bool = False, alternatives: int | None = None):
+             max_expansions, ignore_collisions: bool = False, alternatives: int | None = None,
+             physics_check: bool = False):
     """The plan of a domain with attachments as affpddl.api gives it (`api.finish`: the tree with its ports, the
     steps, the geometry's numbers, the times), searched as `_semantic` does (the command line's deadline,
     progress and endings: no plan exit 1, a limit exit 3)."""
     from affpddl import api
 
     result, backend, expander, stats = _semantic(task, domain, problem, allow_code, timeout, max_expansions,
-                                                 ignore_collisions=ignore_collisions, alternatives=alternatives)
+                                                 ignore_collisions=ignore_collisions, alternatives=alternatives,
+                                                 physics_check=physics_check)
     loaded = api.Task(task.domain, task.problem, task.diagnostics, Path(domain), Path(problem), parse_seconds)
     return api.finish(loaded, result, expander, backend, dict(stats, parse_seconds=parse_seconds))
 
@@ -386,7 +393,8 @@ def _search(run, file: str, allow_none: bool = False):
 
 
 def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool, timeout, max_expansions,
-              explain: bool = False, ignore_collisions: bool = False, alternatives: int | None = None):
+              explain: bool = False, ignore_collisions: bool = False, alternatives: int | None = None,
+              physics_check: bool = False):
     """Plan a domain with attachments by Algorithm 2 (affpddl.planner.expansion): the result, the backend that
     answered its attachments (its notes explain the geometric decisions), the expander and the times
     (geometry_seconds, search_seconds, expansions). With `explain`, a search that finds no plan returns its
@@ -407,7 +415,7 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
         from affpddl.semattach.interface import backend_for
 
         backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
-                              ignore_collisions=ignore_collisions)
+                              ignore_collisions=ignore_collisions, physics_check=physics_check)
         built.append(backend)
         world = getattr(getattr(backend, "builtin", None), "world", None)
         _progress[0].done()
@@ -485,9 +493,15 @@ def _within(deadline, run, stats):
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), help="Give up after this many seconds from the start of the run (exit 3).")
 @click.option("--max-expansions", type=click.IntRange(min=1), help="Give up after this many expansions (exit 3).")
 @click.option("--allow-code", is_flag=True, help="Let the domain's 'python:module:function' attachments be imported and run.")
+@click.option("--physics-check", is_flag=True,
+              help="Roll out every stroke the planner keeps in PyBullet (a fresh headless world of the predicted "
+                   "state) and accept it only when the object ends where the action puts it and nothing jams or "
+                   "tips; a rejected stroke gives way to the next candidate.  Off by default: it costs planning "
+                   "time (docs/physics-check.md).")
 @_command
 @_cache_option
-def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_code: bool) -> None:
+def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_code: bool,
+            physics_check: bool = False) -> None:
     """Plan, and print the reasoning step by step as the thesis lists it: which
     condition failed, its RelationTuples, which dispositions can change, which
     actions are relevant and why others were rejected, which siblings are
@@ -501,7 +515,8 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
     if not task.domain.attachments:
         click.echo(_explain_regression(task, timeout, max_expansions), nl=False)
         return
-    result, backend, _, _ = _semantic(task, domain, problem, allow_code, timeout, max_expansions, explain=True)
+    result, backend, _, _ = _semantic(task, domain, problem, allow_code, timeout, max_expansions, explain=True,
+                                      physics_check=physics_check)
     if fmt == "json":
         data = {"plan": [{"action": n, "args": list(a)} for n, a in result.plan], "trace": trace_data(result.trace),
                 "geometry": list(getattr(getattr(backend, "builtin", None), "notes", [])),
@@ -560,10 +575,15 @@ def _geometric(task: Task, domain: str, problem: str, allow_code: bool, timeout,
 @click.option("--ignore-collisions", is_flag=True,
               help="Diagnostic: plan and move as if a held tool had no collision geometry (the arm still avoids "
                    "obstacles); physics alone decides whether the tool passes.")
+@click.option("--physics-check", is_flag=True,
+              help="Roll out every stroke the planner keeps in PyBullet (a fresh headless world of the predicted "
+                   "state) and accept it only when the object ends where the action puts it and nothing jams or "
+                   "tips; a rejected stroke gives way to the next candidate.  Off by default: it costs planning "
+                   "time (docs/physics-check.md).")
 @_command
 @_cache_option
 def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, max_expansions, allow_code,
-             ignore_collisions) -> None:
+             ignore_collisions, physics_check=False) -> None:
     """Plan, then run the tree in BehaviorTree.CPP with its leaves acting in a PyBullet world of the scene.
 
     Physics is on: the arm follows collision-free IK waypoints, a grasped tool is attached to the gripper,
@@ -587,7 +607,7 @@ def simulate(domain, problem, tree_file, gif_file, gif_size, replans, timeout, m
         raise DiagnosticError([Diagnostic.at_file(
             domain, "this command needs a domain whose predicates are bound to the built-in geometric evaluators")])
     plan = _planned(task, domain, problem, 0.0, allow_code, timeout, max_expansions,
-                    ignore_collisions=ignore_collisions)
+                    ignore_collisions=ignore_collisions, physics_check=physics_check)
     backend = plan.backend.builtin
     if tree_file:
         _write(plan.xml(), tree_file)

@@ -44,7 +44,7 @@ class GeometricBackend(Reach, Strokes, ToolUse):
 
     def __init__(self, scene, base_dir: str | Path | None = None, *, world: World | None = None,
                  robot: RobotModel | None = None, ik_starts: int = 6, focus: tuple[str, ...] = (),
-                 relaxed: bool = False, tool_collisions: bool = True) -> None:
+                 relaxed: bool = False, tool_collisions: bool = True, physics=None) -> None:
         if scene is None or scene.robot is None:
             raise ValueError("the problem has no :scene with a robot; the geometric evaluators need one")
         self.scene = scene
@@ -83,6 +83,8 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         self.pinned: dict[str, HeldTool] = {}
         self._trial: dict[tuple, dict[str, int]] = {}  # a tool's key -> {mode: the candidate being tried}
         self._reports: dict[tuple, object] = {}  # a tool's key -> its ranked candidates (tooluse._Ranked)
+        # physics: a physcheck.PhysicsCheck that must confirm every stroke the reach checks keep (None: off)
+        self.physics = physics
 
     def relaxed_view(self) -> "GeometricBackend":
         """The same scene answered in relaxed mode (sharing the world, the robot and the shape caches)."""
@@ -192,7 +194,11 @@ class GeometricBackend(Reach, Strokes, ToolUse):
     def object_at_pose(self, body: str, where: str, state: State) -> bool:
         if self.is_held(body, state):
             return False
-        position = self.pose_of(body, state)[:3, 3]
+        return self.position_at(where, self.pose_of(body, state)[:3, 3])
+
+    def position_at(self, where: str, position) -> bool:
+        """A body at `position` (world xyz) is at `where`: inside the region, within 0.01 m of a sampled pose."""
+        position = np.asarray(position, dtype=float)
         if where in self.sampled:
             return float(np.linalg.norm(position[:2] - self.sampled[where][:2, 3])) < 0.01
         region = self.world.regions.get(where)

@@ -25,10 +25,12 @@ from .contract import GRASP, POSE, PUSH
 from .kinematics import pose_matrix
 from .motions import FINGERTIP, PITCHES, frame_along
 from .graspplan import GraspMotion, check_grasp
+from .physcheck import PhysicsFailure
 from .strokeplan import (MotionFailure, StrokeMotion, check_engage, check_stroke, checked_in, held_start, horizontal,
                          other_engages)
 
 ALIGNED = math.cos(math.radians(20.0))  # a stroke whose direction is farther than this from the body's way is not tried
+PHYSICS_TRIES = 3  # strokes of one end rolled out by the physics check (when on) before the end is given up
 
 
 class Reach:
@@ -181,22 +183,34 @@ class Reach:
         end = next(iter(self._solutions(frames, contacts, arrived)), None)
         if end is None:
             return None
-        motion = check_stroke(self, body, where, state, mode, end)
-        failure = None if isinstance(motion, StrokeMotion) else motion
-        if failure is not None:
-            motion = self._reach_engage(body, where, state, mode, k)
-        if not isinstance(motion, StrokeMotion):
-            # the executor's other strokes: IK seeded where the arm is when the stroke begins (strokeplan.held_start)
-            seed = held_start(self) if self.hand.grasp is not None else None
-            motion = next((m for C, F, d in other_engages(self, body, where, state, mode)
-                           for m in [check_engage(self, body, where, state, mode, seed, C, F, d,
-                                                  starts=self.ik_starts)]
-                           if isinstance(m, StrokeMotion)), None)
-        if motion is None:
-            self._motion_failed(failure)
-            return None
-        self._kept_stroke(key, motion)
-        return end
+        failure, rolled = None, 0
+        for motion in self._strokes_to(body, where, state, mode, end, k):
+            if not isinstance(motion, StrokeMotion):
+                failure = failure or motion
+                continue
+            rejected = None if self.physics is None else self.physics.check(self, motion, state)
+            if rejected is None:
+                self._kept_stroke(key, motion)
+                return end
+            # physics defeated this stroke: the next one, up to PHYSICS_TRIES rolled out (the physics check)
+            failure, rolled = (failure if isinstance(failure, PhysicsFailure) else rejected), rolled + 1
+            if rolled >= PHYSICS_TRIES:
+                break
+        self._motion_failed(failure)
+        return None
+
+    def _strokes_to(self, body: str, where: str, state: State, mode: str, end, k: int | None):
+        """The strokes `_checked_end` tries, lazily, each a StrokeMotion or a MotionFailure (None: not tried):
+        the one ending as `end`, then (once that failed or physics rejected it) the engage of the body's own reach
+        check, then the body's other engage frames, only their feasible strokes."""
+        yield check_stroke(self, body, where, state, mode, end)
+        yield self._reach_engage(body, where, state, mode, k)
+        # the executor's other strokes: IK seeded where the arm is when the stroke begins (strokeplan.held_start)
+        seed = held_start(self) if self.hand.grasp is not None else None
+        for C, F, d in other_engages(self, body, where, state, mode):
+            motion = check_engage(self, body, where, state, mode, seed, C, F, d, starts=self.ik_starts)
+            if isinstance(motion, StrokeMotion):
+                yield motion
 
     def _reach_engage(self, body: str, where: str, state: State, mode: str, k: int | None):
         """The stroke from the engage of the body's own reach check (candidate k), when its motion takes the body
