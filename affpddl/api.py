@@ -124,18 +124,20 @@ def load(domain: str | Path, problem: str | Path) -> Task:
 
 
 def search(task: Task, *, timeout: float | None = None, max_expansions: int | None = None,
-           allow_code: bool = False, ignore_collisions: bool = False, on_backend=None, alternatives: int | None = None):
+           allow_code: bool = False, ignore_collisions: bool = False, on_backend=None, alternatives: int | None = None,
+           physics_check: bool = False):
     """Algorithm 2 on a domain with attachments: (ExpansionResult, expander, backend, stats); no exception
     for no plan (explain wants the trace).  `on_backend(backend)` is called once the geometry is built;
     `alternatives`: at most this many verified actions per condition in the tree (default
-    `expansion.DEFAULT_ALTERNATIVES`; 1: no alternatives)."""
+    `expansion.DEFAULT_ALTERNATIVES`; 1: no alternatives); `physics_check`: every stroke confirmed in PyBullet
+    first (`--physics-check`, affpddl.semattach.physcheck)."""
     from affpddl.planner.expansion import DEFAULT_ALTERNATIVES, Expander
     from affpddl.semattach.interface import backend_for
 
     stats = {"parse_seconds": task.parse_seconds}
     start = time.perf_counter()
     backend = backend_for(task.domain, task.problem, task.domain_file, task.problem_file, allow_code,
-                          ignore_collisions=ignore_collisions)
+                          ignore_collisions=ignore_collisions, physics_check=physics_check)
     stats["geometry_seconds"] = time.perf_counter() - start
     if on_backend is not None:
         on_backend(backend)
@@ -149,14 +151,16 @@ def search(task: Task, *, timeout: float | None = None, max_expansions: int | No
 
 
 def plan(task: Task, *, timeout: float | None = None, max_expansions: int | None = None, allow_code: bool = False,
-         ignore_collisions: bool = False, on_backend=None, alternatives: int | None = None) -> Plan:
+         ignore_collisions: bool = False, on_backend=None, alternatives: int | None = None,
+         physics_check: bool = False) -> Plan:
     """Plan the task; raises NoPlan when there is none, SearchLimit on a limit.  `on_backend`: see `search`.
     The tools' shape analyses are kept in the analysis cache (affpddl.cache; `affpddl.cache.disable()` turns
     it off for the process)."""
     if task.domain.attachments:
         result, expander, backend, stats = search(task, timeout=timeout, max_expansions=max_expansions,
                                                   allow_code=allow_code, ignore_collisions=ignore_collisions,
-                                                  on_backend=on_backend, alternatives=alternatives)
+                                                  on_backend=on_backend, alternatives=alternatives,
+                                                  physics_check=physics_check)
         return finish(task, result, expander, backend, stats)
     return _plan_regression(task, timeout, max_expansions)
 

@@ -757,8 +757,11 @@ def render(domain, problem, output, tree_file, eye, target, size, timeout, allow
                    "Needs pip install 'affpddl[ray]'.")
 @click.option("--max-cells", type=click.IntRange(min=1), help="Run only the grid's first N cells.")
 @click.option("--resume", is_flag=True, help="Keep the trials already in OUT/ and run only the others.")
+@click.option("--physics-check", is_flag=True,
+              help="Plan every cell with the physics check (as plan --physics-check; each record's physics_check "
+                   "says so); forced runs never use it.")
 @_command
-def evaluate(grid, out_dir, jobs, ray_address, max_cells, resume) -> None:
+def evaluate(grid, out_dir, jobs, ray_address, max_cells, resume, physics_check=False) -> None:
     """Run an evaluation GRID (TOML: tool families x task templates x placements x seeds, docs/evaluate.md):
     every cell planned, the plan simulated or the rejected tool forced, K perturbed starts; one JSON line
     per trial in OUT/trials.jsonl, summaries and pictures beside it.  Exit 0 when the run is complete
@@ -774,7 +777,8 @@ def evaluate(grid, out_dir, jobs, ray_address, max_cells, resume) -> None:
         except ImportError:
             raise click.UsageError("--ray needs Ray: pip install 'affpddl[ray]'") from None
     summary = run(grid, out_dir, jobs=jobs or os.cpu_count() or 1, use_ray=ray_address is not None,
-                  ray=None if ray_address in (None, "local") else ray_address, max_cells=max_cells, resume=resume)
+                  ray=None if ray_address in (None, "local") else ray_address, max_cells=max_cells, resume=resume,
+                  physics_check=physics_check)
     a = summary["all"]
     click.echo(f"{a['cells']} cells: {a['accepted']} accepted, {a['accepted_success']} succeeded; {a['rejected']} "
                f"rejected, {a['forced_success']} of {a['forced_tried']} forced succeeded; wrote {out_dir}/summary.md")

@@ -67,8 +67,10 @@ def _timed(backend, clock: list) -> None:
         setattr(backend, name, wrapped)
 
 
-def plan(domain_file: str, problem_file: str, *, timeout: float | None, backend_class=None) -> Planned:
-    """Load and plan as `affpddl plan` does; `backend_class` replaces the geometric backend's class."""
+def plan(domain_file: str, problem_file: str, *, timeout: float | None, backend_class=None,
+         physics_check: bool = False) -> Planned:
+    """Load and plan as `affpddl plan` does; `backend_class` replaces the geometric backend's class;
+    `physics_check`: as `affpddl plan --physics-check` (the built-in backend only)."""
     from affpddl.frontend import load
     from affpddl.model import model as m
     from affpddl.planner.expansion import Expander
@@ -79,7 +81,7 @@ def plan(domain_file: str, problem_file: str, *, timeout: float | None, backend_
     task = load(domain_file, problem_file)
     t1 = time.perf_counter()
     if backend_class is None:
-        backend = backend_for(task.domain, task.problem, domain_file, problem_file, False)
+        backend = backend_for(task.domain, task.problem, domain_file, problem_file, False, physics_check=physics_check)
     else:
         focus = tuple(dict.fromkeys(a for atom in m.atoms_of(task.problem.goal) for a in atom.args))
         geometric = backend_class(task.problem.scene, Path(problem_file).resolve().parent, focus=focus)

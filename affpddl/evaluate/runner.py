@@ -52,8 +52,9 @@ def read_trials(path: Path) -> list[dict]:
     return out
 
 
-def prepare(grid_file: str | Path, out: Path, max_cells: int | None = None) -> Prepared:
-    """Check the grid, and write OUT/'s inputs: the grid, the domain, the meshes and every problem."""
+def prepare(grid_file: str | Path, out: Path, max_cells: int | None = None, physics_check: bool = False) -> Prepared:
+    """Check the grid, and write OUT/'s inputs: the grid, the domain, the meshes and every problem; every trial
+    planned with the physics check when `physics_check` (`affpddl evaluate --physics-check`)."""
     grid = load_grid(grid_file)
     cells = grid.cells()[:max_cells] if max_cells else grid.cells()
     try:
@@ -88,10 +89,10 @@ def prepare(grid_file: str | Path, out: Path, max_cells: int | None = None) -> P
                     ("placement", cell.placement), ("seed", cell.seed),
                     ("problem", f"problems/{cell.file_name(k)}"),
                     ("scene_hash", hashlib.sha256(text.encode()).hexdigest()[:16]),
-                    ("tool_hash", cell.tool.digest[:16]))
+                    ("tool_hash", cell.tool.digest[:16]), ("physics_check", bool(physics_check)))
             specs.append(TrialSpec(f"{cell.id}/{k}", cell.id, k, domain, str(path.resolve()), can, tool, region,
                                    cell.modes, grid.timeout, grid.replans, grid.forced, meta,
-                                   str((out / "cache").resolve())))
+                                   str((out / "cache").resolve()), bool(physics_check)))
     return Prepared(grid, cells, specs)
 
 
@@ -137,7 +138,7 @@ class Progress:
 
 
 def evaluate(grid_file: str | Path, out_dir: str | Path, *, jobs: int, ray: str | None = None, use_ray: bool = False,
-             max_cells: int | None = None, resume: bool = False, engine=None) -> dict:
+             max_cells: int | None = None, resume: bool = False, engine=None, physics_check: bool = False) -> dict:
     """Run a grid into out_dir (module docstring); the summary.  KeyboardInterrupt propagates after the
     summary of what was recorded has been written."""
     from affpddl.evaluate import report
@@ -148,7 +149,7 @@ def evaluate(grid_file: str | Path, out_dir: str | Path, *, jobs: int, ray: str 
     if existing and not resume:
         raise DiagnosticError([Diagnostic.at_file(str(trials_file), "the output folder already holds trials; "
                                                                    "use --resume to go on, or another folder")])
-    prepared = prepare(grid_file, out, max_cells)
+    prepared = prepare(grid_file, out, max_cells, physics_check)
     wanted = {s.trial for s in prepared.specs}
     existing = [r for r in existing if r.get("trial") in wanted]
     done = {r["trial"] for r in existing}

@@ -49,6 +49,7 @@ class TrialSpec:
     forced: bool
     meta: tuple[tuple[str, object], ...] = ()  # copied into the record (template, family, parameters, hashes)
     cache_dir: str | None = None  # where the workers share the tools' shape analyses (OUT/cache)
+    physics_check: bool = False  # plan with --physics-check (affpddl.semattach.physcheck); forced runs never
 
 
 def _reset_peak() -> None:
@@ -166,7 +167,7 @@ def run_trial(spec: TrialSpec) -> dict:
     times: dict[str, float] = {}
     t_start = time.perf_counter()
     try:
-        planned = ix.plan(spec.domain, spec.problem, timeout=spec.timeout)
+        planned = ix.plan(spec.domain, spec.problem, timeout=spec.timeout, physics_check=spec.physics_check)
     except DiagnosticError as exc:
         record.update(verdict="error", reason=f"input: {exc.diagnostics[0].headline()}", exit_code=exitcodes.BAD_INPUT)
         return _finish(record, times, t_start)

@@ -173,7 +173,7 @@ def _approach_speed() -> float:
 
 def _pressed_on(sim, tool: str | None) -> str:
     """What the arm and the held tool are pressed on now: "the arm was blocked by X" (the robot's own contacts
-    with an obstacle or a body other than the tool), else "the held T jammed on X"; "" when neither touches."""
+    with an obstacle or a body other than the tool), else "the held T was blocked by X"; "" when neither touches."""
     from affpddl.sim.contacts import contacts
 
     def others(name: str, exclude: set[str]) -> list[str]:
@@ -191,7 +191,7 @@ def _pressed_on(sim, tool: str | None) -> str:
     if tool is not None:
         jam = others(tool, {tool, sim.robot_name})
         if jam:
-            return f"the held {tool} jammed on {', '.join(jam)}"
+            return f"the held {tool} was blocked by {', '.join(jam)}"
     return ""
 
 
