@@ -524,6 +524,9 @@ def explain(domain: str, problem: str, fmt: str, timeout, max_expansions, allow_
                 "candidates": getattr(getattr(backend, "builtin", None), "candidate_report", list)(),
                 # the motion checks that failed: which motion, of what, where (waypoint) and against what
                 "motions": list(getattr(getattr(backend, "builtin", None), "motion_failures", []))}
+        physics = getattr(getattr(backend, "builtin", None), "physics", None)
+        if physics is not None:  # --physics-check: the rollouts run and their CPU seconds
+            data["physics"] = {"rollouts": physics.rollouts, "cpu_seconds": round(physics.seconds, 3)}
         click.echo(json.dumps(data, indent=2))
     else:
         click.echo(explain_text(result, getattr(getattr(backend, "builtin", None), "notes", [])), nl=False)

@@ -110,6 +110,7 @@ def test_explain_names_the_failed_physics_check(tmp_path):
     data = json.loads(out.stdout)
     assert any(m["motion"] == "physics" and "can" in m["detail"] for m in data["motions"])
     assert any(n.startswith("physics: ") for n in data["geometry"])
+    assert data["physics"]["rollouts"] >= 1
     text = runner.invoke(main, ["explain", str(DOMAIN), str(problem), "--physics-check"])
     assert text.exit_code == 1 and "physics: the stroke was stopped" in text.stdout
     plain = runner.invoke(main, ["plan", str(DOMAIN), str(problem), "--format", "plan"])
