@@ -22,9 +22,11 @@ SETTLE_AFTER s of physics follow.  The stroke is confirmed when
 
 A rejection is a `PhysicsFailure` (a strokeplan.MotionFailure of the motion "physics"), told as "physics: the can
 ended 3 cm short of pose-1"; the planner then tries the next stroke, then the next candidate use, as after any
-failed motion check (affpddl.semattach.reach).  Rollouts are memoised within a plan by the stroke's geometry (the
-same waypoints, the same bodies' poses, the tool held the same way: one rollout); `rollouts` and `seconds` (CPU)
-count the work done, for bench/.
+failed motion check (affpddl.semattach.reach).  Rollouts are memoised within a plan by the stroke's geometry: the
+same stroke (its lines' waypoints within SAME_ANGLES) of the same body to the same target, in a world the executor
+takes for the one it was checked in (strokeplan.checked_in: every body within 2 mm and 1 degree, the tool held the
+same way) is rolled out once -- so that a condition the executor evaluates in the observed world, a hair away from
+the predicted one, gets the verdict the plan was made with.  `rollouts` and `seconds` (CPU) count the work done.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .strokeplan import STROKE_WAYPOINTS, MotionFailure, StrokeMotion
+from .strokeplan import MotionFailure, StrokeMotion, checked_in
 
 PHYSICS = "physics"  # the motion a physics rejection names
 SETTLE = 0.2  # s of physics with the arm held before the first line (the bodies come to rest on their supports)
@@ -44,7 +46,7 @@ SETTLE_AFTER = 0.5  # s after the last line (as the executor settles after a str
 STROKE_SPEED = 0.06  # m/s of the contact along a stroke (affpddl.sim.strokes runs the planned stroke so)
 TIP = math.radians(20.0)  # a body whose vertical axis turned more than this has tipped
 FALL = 0.05  # m: a body this much lower than where it settled has fallen off its support
-ROUND = 5  # decimals of the numbers a rollout's memo key is made of
+SAME_ANGLES = 1e-3  # rad: strokes whose waypoints are this close (every joint, every waypoint) are the same stroke
 
 
 class PhysicsFailure(MotionFailure):
@@ -71,7 +73,7 @@ class PhysicsCheck:
     def __init__(self, scene, base_dir: str | Path | None = None) -> None:
         self.scene = scene
         self.base_dir = None if base_dir is None else Path(base_dir)
-        self._memo: dict[bytes, Rollout] = {}
+        self._memo: dict[tuple, list[tuple[StrokeMotion, np.ndarray, Rollout]]] = {}
         self.rollouts = 0  # rollouts run (memoised ones not counted)
         self.seconds = 0.0  # CPU seconds spent in them
 
@@ -80,28 +82,21 @@ class PhysicsCheck:
         return self.rollout(backend, motion, state).failure
 
     def rollout(self, backend, motion: StrokeMotion, state) -> Rollout:
-        key = self._key(backend, motion, state)
-        if key not in self._memo:
-            t0 = time.process_time()
-            try:
-                self._memo[key] = self._run(backend, motion, state)
-            finally:
-                self.rollouts += 1
-                self.seconds += time.process_time() - t0
-        return self._memo[key]
-
-    @staticmethod
-    def _key(backend, motion: StrokeMotion, state) -> bytes:
-        """The stroke's geometry: its lines' waypoints, the bodies' poses, the tool's hold, the target's pose."""
-        parts = [motion.body, motion.target, motion.mode, str(backend.held_tool(backend.robot_name, state))]
-        arrays = [np.asarray(motion.q_engage, dtype=float),
-                  np.asarray(backend.target_pose(motion.body, motion.target, state), dtype=float)]
-        arrays += [np.asarray(line.angles, dtype=float) for line in (motion.approach, motion.stroke, motion.retreat)
-                   if line is not None]
-        arrays += [np.asarray(motion.pre if motion.pre is not None else [], dtype=float)]
-        arrays += [np.asarray(motion.poses[b], dtype=float) for b in sorted(motion.poses)]
-        arrays += [np.asarray(motion.held if motion.held is not None else [], dtype=float)]
-        return "|".join(parts).encode() + b"".join(np.round(a, ROUND).tobytes() for a in arrays)
+        key = (motion.body, motion.target, motion.mode, str(backend.held_tool(backend.robot_name, state)),
+               tuple(len(line.angles) if line is not None else 0
+                     for line in (motion.approach, motion.stroke, motion.retreat)))
+        goal = np.asarray(backend.target_pose(motion.body, motion.target, state), dtype=float)[:3, 3]
+        for seen, where, out in self._memo.get(key, ()):
+            if _same_stroke(seen, motion) and float(np.linalg.norm(where - goal)) <= 1e-6:
+                return out
+        t0 = time.process_time()
+        try:
+            out = self._run(backend, motion, state)
+        finally:
+            self.rollouts += 1
+            self.seconds += time.process_time() - t0
+        self._memo.setdefault(key, []).append((motion, goal, out))
+        return out
 
     # ------------------------------------------------------------------------------------------- the rollout --
     def _run(self, backend, motion: StrokeMotion, state) -> Rollout:
@@ -162,6 +157,18 @@ class PhysicsCheck:
             return None
         short = float(np.linalg.norm(sim.gripper_pose()[:3, 3] - ends[1][:3, 3]))
         return f"{_pressed_on(sim, tool) or sim.last_failure}, {short * 100:.0f} cm before its end"
+
+
+def _same_stroke(a: StrokeMotion, b: StrokeMotion) -> bool:
+    """The same lines (waypoints within SAME_ANGLES) in a world checked_in takes for the same (module docstring)."""
+    if not checked_in(a, b.poses, b.held):
+        return False
+    for x, y in ((a.approach, b.approach), (a.stroke, b.stroke), (a.retreat, b.retreat)):
+        if (x is None) != (y is None):
+            return False
+        if x is not None and float(np.max(np.abs(np.asarray(x.angles) - np.asarray(y.angles)))) > SAME_ANGLES:
+            return False
+    return True
 
 
 def _approach_speed() -> float:
