@@ -23,10 +23,12 @@ SETTLE_AFTER s of physics follow.  The stroke is confirmed when
 A rejection is a `PhysicsFailure` (a strokeplan.MotionFailure of the motion "physics"), told as "physics: the can
 ended 3 cm short of pose-1"; the planner then tries the next stroke, then the next candidate use, as after any
 failed motion check (affpddl.semattach.reach).  Rollouts are memoised within a plan by the stroke's geometry: the
-same stroke (its lines' waypoints within SAME_ANGLES) of the same body to the same target, in a world the executor
-takes for the one it was checked in (strokeplan.checked_in: every body within 2 mm and 1 degree, the tool held the
-same way) is rolled out once -- so that a condition the executor evaluates in the observed world, a hair away from
-the predicted one, gets the verdict the plan was made with.  `rollouts` and `seconds` (CPU) count the work done.
+same stroke of the same body to the same target (the target's pose within 2 mm, whatever it is named: the tree
+names a sampled pose otherwise than the search; its pre-engage, engage and end gripper poses within 2 mm and 1
+degree, strokeplan's SAME_POSITION and SAME_ANGLE), in a world the executor takes for the one it was checked in
+(strokeplan.checked_in: every body within the same tolerance, the tool held the same way) is rolled out once -- so
+that a condition the executor evaluates in the observed world, a hair away from the predicted one, gets the verdict
+the plan was made with (a stroke whose outcome is near the target's tolerance would otherwise flip with it).  `rollouts` and `seconds` (CPU) count the work done.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .strokeplan import MotionFailure, StrokeMotion, checked_in
+from .strokeplan import SAME_POSITION, MotionFailure, StrokeMotion, _near, checked_in
 
 PHYSICS = "physics"  # the motion a physics rejection names
 SETTLE = 0.2  # s of physics with the arm held before the first line (the bodies come to rest on their supports)
@@ -46,7 +48,6 @@ SETTLE_AFTER = 0.5  # s after the last line (as the executor settles after a str
 STROKE_SPEED = 0.06  # m/s of the contact along a stroke (affpddl.sim.strokes runs the planned stroke so)
 TIP = math.radians(20.0)  # a body whose vertical axis turned more than this has tipped
 FALL = 0.05  # m: a body this much lower than where it settled has fallen off its support
-SAME_ANGLES = 1e-3  # rad: strokes whose waypoints are this close (every joint, every waypoint) are the same stroke
 
 
 class PhysicsFailure(MotionFailure):
@@ -82,12 +83,10 @@ class PhysicsCheck:
         return self.rollout(backend, motion, state).failure
 
     def rollout(self, backend, motion: StrokeMotion, state) -> Rollout:
-        key = (motion.body, motion.target, motion.mode, str(backend.held_tool(backend.robot_name, state)),
-               tuple(len(line.angles) if line is not None else 0
-                     for line in (motion.approach, motion.stroke, motion.retreat)))
+        key = (motion.body, motion.mode, str(backend.held_tool(backend.robot_name, state)))
         goal = np.asarray(backend.target_pose(motion.body, motion.target, state), dtype=float)[:3, 3]
         for seen, where, out in self._memo.get(key, ()):
-            if _same_stroke(seen, motion) and float(np.linalg.norm(where - goal)) <= 1e-6:
+            if float(np.linalg.norm(where - goal)) <= SAME_POSITION and _same_stroke(backend.robot, seen, motion):
                 return out
         t0 = time.process_time()
         try:
@@ -159,16 +158,14 @@ class PhysicsCheck:
         return f"{_pressed_on(sim, tool) or sim.last_failure}, {short * 100:.0f} cm before its end"
 
 
-def _same_stroke(a: StrokeMotion, b: StrokeMotion) -> bool:
-    """The same lines (waypoints within SAME_ANGLES) in a world checked_in takes for the same (module docstring)."""
-    if not checked_in(a, b.poses, b.held):
+def _same_stroke(robot, a: StrokeMotion, b: StrokeMotion) -> bool:
+    """The same stroke (its pre-engage, engage and end gripper poses near) in a world checked_in takes for the same
+    (module docstring)."""
+    if (a.pre is None) != (b.pre is None) or not checked_in(a, b.poses, b.held):
         return False
-    for x, y in ((a.approach, b.approach), (a.stroke, b.stroke), (a.retreat, b.retreat)):
-        if (x is None) != (y is None):
-            return False
-        if x is not None and float(np.max(np.abs(np.asarray(x.angles) - np.asarray(y.angles)))) > SAME_ANGLES:
-            return False
-    return True
+    if not (_near(a.G, b.G) and _near(a.end, b.end)):
+        return False
+    return a.pre is None or _near(robot.fk(a.pre), robot.fk(b.pre))
 
 
 def _approach_speed() -> float:
