@@ -215,6 +215,15 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         return T
 
     def straight_line_exists(self, body: str, where: str, state: State) -> bool:
+        """The body's straight line to the target is free (`line_free`); for an action run as a stroke that does
+        not ask for reach to the target, also that stroke (`_unchecked_stroke`)."""
+        if not self.line_free(body, where, state):
+            return False
+        mode = None if self.relaxed else self._unchecked_stroke(state)
+        return mode is None or self.pose_solution(where, self.robot_name, state, mode) is not None
+
+    def line_free(self, body: str, where: str, state: State) -> bool:
+        """The body swept along a straight line from its pose to the target meets nothing (relaxed: true)."""
         if self.is_held(body, state):
             return False
         start, end = self.pose_of(body, state), self.target_pose(body, where, state)
@@ -226,6 +235,18 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         if key not in self._memo:
             self._memo[key] = self.world.sweep_free(body, start, end, self.poses(state))
         return self._memo[key]
+
+    @staticmethod
+    def _unchecked_stroke(state: State) -> str | None:
+        """The stroke mode of an action the planner asks for whose preconditions ask for the end effector's reach
+        to the body and a straight line to the target but not for reach to the target (the thesis's poke): the
+        executor still runs it as a stroke (bt.contract.motion_of: a pull when it asks for a hook, else a push),
+        so its straight line holds only when that stroke is feasible (`pose_solution`: the whole stroke checked,
+        strokeplan.check_stroke).  None: any other action, or no action's context (the tree's own condition)."""
+        needs = set(str(state.value(CONTEXT, "needs") or "").split(","))
+        if "can-reach-object" not in needs or "can-reach-pose" in needs:
+            return None
+        return PULL if CONTACT_EVALUATOR[CONTACT[PULL]] in needs else PUSH
 
     # ----------------------------------------------------------- samplers --
     def _name_pose(self, body: str, T: np.ndarray) -> str:

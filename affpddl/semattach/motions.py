@@ -81,7 +81,7 @@ class Strokes:
         out: list[np.ndarray] = []
         lines = 0
         for name in self.world.regions:
-            if self.object_at_pose(body, name, state) or not self.straight_line_exists(body, name, state):
+            if self.object_at_pose(body, name, state) or not self.line_free(body, name, state):
                 continue
             lines += 1
             u = self.target_pose(body, name, state)[:3, 3] - T[:3, 3]

@@ -114,12 +114,22 @@ class Reach:
         self.keep_candidate(tool, state, mode, alone[0], failed, (check, one), afresh=True)
         return alone[1]
 
+    def _hold_key(self, tool: str | None, state: State, mode: str, k: int | None):
+        """How the tool is held, for a memo key: candidate k, or with none chosen (a pinned hold, one candidate)
+        the held grasp's tool-in-gripper transform: the executor pins the grasp it took, and a tool taken again
+        by another candidate is not the one an answer was memoised for (the situation names no grasp)."""
+        if k is not None or tool is None:
+            return k
+        held = self.tool_in_hand(tool, state)
+        grasp = None if held is None else held.grasps.get(mode) or next(iter(held.grasps.values()), None)
+        return None if grasp is None else np.round(np.asarray(grasp.T_tool_in_gripper, dtype=float), 6).tobytes()
+
     def _reach_one(self, body: str, robot: str, state: State, mode: str, k: int | None):
         contacts = self.end_effector_contacts(robot, state, mode)
         if not contacts:
             return None
         tool = self.held_tool(robot, state)
-        key = ("reach", body, mode, tool, k, self._situation(state))
+        key = ("reach", body, mode, tool, self._hold_key(tool, state, mode, k), self._situation(state))
         if key not in self._memo:
             self.hold(tool, state, mode)
             self.place(state, ignore=(body,) if mode == GRASP else ())
@@ -147,7 +157,7 @@ class Reach:
         if point is None or not contacts or mode == GRASP:
             return None
         tool = self.held_tool(robot, state)
-        key = ("reach-pose", where, mode, tool, k, self._situation(state))
+        key = ("reach-pose", where, mode, tool, self._hold_key(tool, state, mode, k), self._situation(state))
         if key in self._memo:
             return self._memo[key]
         body, direction = self.arrivals(point, state, mode)[0]
@@ -243,7 +253,8 @@ class Reach:
             return None
         tool = self.held_tool(self.robot_name, state)
         for k in self.candidate_order(tool, state, mode):
-            motion = self._memo.get(("stroke", "reach-pose", target, mode, tool, k, self._situation(state)))
+            motion = self._memo.get(("stroke", "reach-pose", target, mode, tool, self._hold_key(tool, state, mode, k),
+                                     self._situation(state)))
             if motion is not None:
                 return motion
         return None

@@ -65,6 +65,7 @@ up and releasing) and affpddl.sim.strokes (pushes and pulls); this module runs t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,6 +85,7 @@ from affpddl.sim.strokes import Stroking
 from affpddl.sim.taking import RETREAT, Taking
 
 FALSE = "false"  # the boundedness of a body nobody holds, and of an empty hand
+SAME_GRASP = 0.01  # m (+ 0.1 m per radian): a candidate grasp this near a leaf's tool_in_gripper is the one it names
 
 
 @dataclass
@@ -228,7 +230,9 @@ class Executor(Stroking, Taking):
         if motion in (PUSH, PULL) and bodies and target is not None:
             return self.stroke(bodies[0], target, state, motion)
         if motion == "tool" and bodies:
-            return self.grasp_tool(bodies[0], state, self._grasp_mode(bodies[0], state, following))
+            mode, k = self._grasp_choice(bodies[0], state, following)
+            with self.backend.trying_candidate(bodies[0], state, mode, k):
+                return self.grasp_tool(bodies[0], state, mode)
         if motion == "pick" and bodies:
             return self.pick(bodies[0], state)
         if motion == "release" and bodies:
@@ -243,15 +247,26 @@ class Executor(Stroking, Taking):
         poses = [_matrix(p) for p in numbers.parse_poses(text)]
         return poses if "|" in text else poses[0]
 
-    def _grasp_mode(self, tool: str, state: State, following: str | None) -> str | None:
-        """The mode of the grasp the tool is taken with: the held grasp whose tool-in-gripper transform is the
-        leaf's `tool_in_gripper` port, else the grasp for the motion of the action that follows."""
+    def _grasp_choice(self, tool: str, state: State, following: str | None) -> tuple[str | None, int | None]:
+        """(mode, candidate) of the grasp the tool is taken with: the held tool's candidate (tooluse.ToolUse, any
+        mode, any rank) whose tool-in-gripper transform is nearest the leaf's `tool_in_gripper` port, within
+        SAME_GRASP; else the grasp kept for the motion of the action that follows (candidate None).  Not only the
+        kept ones: the tool where it lies in the observed world may be ranked afresh (it settled a little off
+        the pose it was planned at), and its kept grasp is then the first candidate again, not the one the plan
+        chose (a re-plan that kept the second because the first no longer reached)."""
         T = self.port_pose("tool_in_gripper")
         held = self.backend.tool_in_hand(tool, state) if T is not None else None
-        for mode, g in (held.grasps.items() if held is not None else ()):
-            if np.allclose(g.T_tool_in_gripper, T, atol=1e-6):
-                return mode
-        return self.motion_of(following) if following else None
+        best, choice = SAME_GRASP, None
+        for mode, found in (held.candidates.items() if held is not None else ()):
+            for k, g in enumerate(found):
+                G = np.asarray(g.T_tool_in_gripper, dtype=float)
+                c = (np.trace(G[:3, :3].T @ T[:3, :3]) - 1.0) / 2.0
+                gap = float(np.linalg.norm(G[:3, 3] - T[:3, 3])) + 0.1 * math.acos(max(-1.0, min(1.0, c)))
+                if gap < best:
+                    best, choice = gap, (mode, k)
+        if choice is not None:
+            return choice
+        return (self.motion_of(following) if following else None), None
 
     # ---------------------------------------------------------- the tree --
     def emitted(self, result, expander: Expander) -> btm.Tree:
