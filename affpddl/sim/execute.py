@@ -277,6 +277,7 @@ class Executor(Stroking, Taking):
         """Run the tree's XML -- `affpddl plan`'s, ports included -- in BehaviorTree.CPP from `state`."""
         run = Run(tree, plan)
         order = [name for name, _ in plan]
+        began: dict[tuple, tuple] = {}  # (leaf id, arguments) -> (the world, the hand's state) it last began in
 
         def condition_fn(leaf, s):
             atom = m.Atom(self.predicate_of[leaf.id], self.arguments(leaf))
@@ -285,6 +286,16 @@ class Executor(Stroking, Taking):
         def action_fn(leaf, s):
             k = len(run.executed)
             following = order[k + 1] if k + 1 < len(order) else None
+            key = (leaf.id, self.arguments(leaf))
+            world = (self.sim.snapshot(), self.sim.held())
+            if key in began and _same_world(began[key], world):
+                # it ran from this very world before and the tree came back to it: run again it would do the
+                # same (the tree cycling through actions that each succeed, e.g. a tool taken and dropped while
+                # a condition stays false); its FAILURE lets the tree's next alternative run, or a re-plan
+                run.failure = (f"{leaf.id} would run again from the world it ran from before in this tree "
+                               "(no progress)")
+                return None
+            began[key] = world
             new = self.run_action(leaf, s, following)
             if new is None:
                 run.failure = f"{leaf.id} could not be carried out" + (
@@ -372,6 +383,24 @@ class Executor(Stroking, Taking):
         goals = self.goals(state)
         ok = all(v for _, v in goals)
         return ExecutionResult(ok, goals, runs, "" if ok else (runs[-1].failure or "a goal condition does not hold"))
+
+
+SAME_POSITION, SAME_ANGLE = 0.002, math.radians(1.0)  # a body this near where it was is where it was
+
+
+def _same_world(a: tuple, b: tuple) -> bool:
+    """Two (bodies' poses, held body) readings of the simulated world are the same: the same body held, every
+    body within SAME_POSITION and SAME_ANGLE of where it was."""
+    (poses_a, held_a), (poses_b, held_b) = a, b
+    if held_a != held_b or set(poses_a) != set(poses_b):
+        return False
+    for name, T in poses_a.items():
+        U = poses_b[name]
+        c = (np.trace(T[:3, :3].T @ U[:3, :3]) - 1.0) / 2.0
+        if float(np.linalg.norm(T[:3, 3] - U[:3, 3])) > SAME_POSITION or \
+                math.acos(max(-1.0, min(1.0, c))) > SAME_ANGLE:
+            return False
+    return True
 
 
 def _matrix(pose) -> np.ndarray:
