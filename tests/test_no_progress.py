@@ -51,3 +51,26 @@ def test_augment_takes_the_candidate_its_port_names_not_the_first(monkeypatch):
     far[:3, 3] += 0.2  # no candidate near it: the grasp kept for the motion that follows
     fake.port_pose = lambda name: far
     assert Executor._grasp_choice(fake, "hammer", None, "pull") == ("pull", None)
+
+
+def test_reach_answers_are_memoised_per_pinned_grasp():
+    """The executor pins the grasp it took; a tool put back and taken again by another candidate (after a re-plan)
+    is held otherwise, so the reach checks' memo keys (whose situation names no grasp) tell the two holds apart:
+    pull-0.thesis-4 answered the second grasp's reach from the first's memo, and failed the same way twice."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from affpddl.semattach.hand import HeldTool
+    from affpddl.semattach.reach import Reach
+
+    first, second = np.eye(4), np.eye(4)
+    second[:3, 3] = (0.0, 0.0, -0.02)
+    holds = {"now": HeldTool("hammer", {"pull": SimpleNamespace(T_tool_in_gripper=first)})}
+    fake = SimpleNamespace(tool_in_hand=lambda tool, state: holds["now"])
+    a = Reach._hold_key(fake, "hammer", None, "pull", None)
+    assert Reach._hold_key(fake, "hammer", None, "pull", None) == a
+    holds["now"] = HeldTool("hammer", {"pull": SimpleNamespace(T_tool_in_gripper=second)})
+    assert Reach._hold_key(fake, "hammer", None, "pull", None) != a
+    assert Reach._hold_key(fake, "hammer", None, "pull", 1) == 1  # a candidate being tried is named by its rank
+    assert Reach._hold_key(fake, None, None, "push", None) is None  # the bare hand
