@@ -147,7 +147,7 @@ def grasp_poses(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarra
                     reason = (f"pick pose in collision ({', '.join(pairs[:3])})" if pairs
                               else f"pick pose out of reach (by {err:.3f} m)")
                 else:
-                    chosen, pre_pose, q_pre, reason = _approach(sv, q, approaches)
+                    chosen, pre_pose, q_pre, reason = _approach(sv, q, approaches, exclude)
             else:
                 chosen, pre_pose = approaches[0]
             grasp = Grasp(use, T_tg, tuple(float(v) for v in g), lever, float(phi), float(grip), pick, pre_pose,
@@ -275,7 +275,7 @@ def _side_grasps(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarr
                     if pairs:
                         continue  # deeper toward the fingertips may clear it (a tool lying on a table)
                     break
-                chosen, pre_pose, q_pre, reason = _approach(sv, q, approaches)
+                chosen, pre_pose, q_pre, reason = _approach(sv, q, approaches, exclude)
                 break
             grasp = Grasp(use, T_tg, tuple(float(v) for v in g), float(L), float(phi), grip, pick, pre_pose, chosen,
                           q, q_pre, reason, T_tg @ T_contact, "side", float(depth))
@@ -286,16 +286,42 @@ def _side_grasps(descriptor: ToolDescriptor, mesh, use: Use, tool_pose: np.ndarr
     return [g for _, g in out[:n]]
 
 
-def _approach(sv: "Solver", q: np.ndarray, approaches):
+CLEAR_STARTS = 6  # further IK starts for a pre-grasp configuration closer to an obstacle than the robot's margin
+
+
+def _approach(sv: "Solver", q: np.ndarray, approaches, exclude: Iterable[str] = ()):
     """The first approach (name, pre-pick pose) with a collision-free IK near q: (name, pose, q_pre, reason);
-    ("", None, None, why) when none has one."""
+    ("", None, None, why) when none has one.  The pre-grasp configuration is where the executor's joint-space
+    path to the grasp ends (motions.plan), so it must be free in that path's collision model: the robot's own,
+    with its security margin (`RobotModel.set_margin`; the solver's checks are contact), the obstacles of
+    `exclude` (the tool) left out.  A solution nearer than the margin is solved again from the seeds one at a
+    time, then from CLEAR_STARTS more random starts, the first one clear of the margin kept."""
     reason = ""
     for name, pre in approaches:
-        qp, _, pp, _ = sv.free_ik(pre, [q] + sv.seeds(None, 0, 2), screen=True)
-        if qp is not None:
+        seeds = [q] + sv.seeds(None, 0, 2)
+        qp, _, pp, _ = sv.free_ik(pre, seeds, screen=True)
+        if qp is None:
+            reason = f"no collision-free approach ({', '.join(pp[:3]) or 'out of reach'})"
+            continue
+        near = _within_margin(sv.robot, qp, exclude)
+        if not near:
             return name, pre, qp, ""
-        reason = f"no collision-free approach ({', '.join(pp[:3]) or 'out of reach'})"
+        for seed in seeds[1:] + sv.seeds(None, 0, CLEAR_STARTS):
+            qc = sv.free_ik(pre, [seed])[0]
+            if qc is not None and not _within_margin(sv.robot, qc, exclude):
+                return name, pre, qc, ""
+        reason = (f"no approach clear of the arm's margin ({sv.robot.margin:.3f} m) at the pre-grasp pose "
+                  f"({', '.join(f'{a}–{b}' for a, b in near[:3])})")
     return "", None, None, reason
+
+
+def _within_margin(robot: RobotModel, q: np.ndarray, exclude: Iterable[str]) -> list[tuple[str, str]]:
+    """The robot model's colliding pairs at q (its security margin counted), those with an excluded geometry
+    left out."""
+    ex = set(exclude)
+    if not getattr(robot, "margin", 0.0):
+        return []  # no margin: the solver's contact check was this one
+    return [(a, b) for a, b in robot.colliding_pairs(q) if a not in ex and b not in ex]
 
 
 def contact_frame(p: np.ndarray, x: np.ndarray) -> np.ndarray:

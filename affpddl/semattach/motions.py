@@ -3,6 +3,7 @@
     Strokes (mixed into GeometricBackend): which way a stroke may move a body (`motions`), where its contact
     engages it (`engage_frames`, `contact_point`), from which side a body arrives at a point (`arrivals`).
     plan(robot, start, goal) -> Motion | None      a collision-free joint-space motion of the arm (below)
+    hub(robot) -> q | None                         the configuration every move to take a tool starts from
     cartesian_line(robot, q, end_pose, n) -> Line  a Cartesian straight line of the end effector (cartesian.py)
     execute(motion, arm, to_angles) -> bool        drive a controller through it
 
@@ -40,6 +41,12 @@ ROLLS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
 HEIGHTS = (0.35, 0.6, 0.85)  # contact heights, as fractions of the body's height
 EDGE = 0.02  # m: a pull's contact may be this far beside the body's centre line (taking it by its edge)
 PITCHES = (0.0, math.radians(25.0), math.radians(45.0))  # the end effector level, and pointing down at the contact
+# the hub: the gripper pointing down at one of these world points (m), the first with a collision-free IK
+HUB_TARGETS = ((0.35, -0.35, 1.15), (0.30, 0.0, 1.20), (0.40, 0.35, 1.15))
+HUB_STARTS = 10  # IK starts per hub target
+# the RRT's budget and seed for the move from the hub to a grasp's pre-grasp configuration: the planner's check
+# (graspplan.check_path) and the executor's move (affpddl.sim.taking) are this one call
+PATH_LIMITS = {"iterations": 2500, "seed": 0}
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -232,6 +239,18 @@ def plan(robot: RobotModel, start: np.ndarray, goal: np.ndarray, **limits) -> Mo
     its step, resolution, extend, iterations and seed), or None when none was found."""
     path = plan_path(robot, start, goal, **limits)
     return None if path is None else Motion(tuple(path))
+
+
+def hub(robot: RobotModel) -> np.ndarray | None:
+    """A raised, collision-free configuration over the robot's side of the table (the gripper pointing down at
+    the first of HUB_TARGETS it reaches without collision, in the model as placed, the hand as it holds): where the
+    arm rests, and where every move to take a tool starts, in the planner's checks and in the executor alike.
+    Deterministic (seeded IK).  None: no target has one."""
+    for target in HUB_TARGETS:
+        res = robot.ik(frame_along(np.array(target), (0.0, 0.0, -1.0)), collision_free=True, starts=HUB_STARTS)
+        if res.success:
+            return res.q
+    return None
 
 
 def execute(motion: Motion, arm: Arm, to_angles: Callable[[np.ndarray], np.ndarray], **kwargs) -> bool:

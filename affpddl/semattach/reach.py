@@ -7,6 +7,8 @@ stroke line, the approach and the retreat the executor runs).
     pose_solution(where, robot, state, mode) -> (q, C, F) | None     a stroke's end with the body arrived there
     stroke_motion(body, target, state, mode) -> StrokeMotion | None  that stroke's checked motions
     grasp_motion(tool, grasp) -> GraspMotion | None                  taking a tool by a grasp and lifting it
+    grasp_path(tool, grasp, state) -> Motion | None                  the path from the hub to its pre-grasp
+    hub() -> q | None                                                where the arm rests (motions.hub)
 
 C is the contact frame in gripper_link, F the engage frame in the world (the contact on it).  The held tool's
 candidates (tooluse.ToolUse) are tried in turn (`_over_candidates`): a candidate whose motions fail gives way to the
@@ -23,8 +25,8 @@ from affpddl.model.state import State
 
 from .contract import GRASP, POSE, PUSH
 from .kinematics import pose_matrix
-from .motions import FINGERTIP, PITCHES, frame_along
-from .graspplan import GraspMotion, check_grasp
+from .motions import FINGERTIP, PITCHES, Motion, frame_along, hub
+from .graspplan import GraspMotion, check_grasp, check_path
 from .strokeplan import (MotionFailure, StrokeMotion, check_engage, check_stroke, checked_in, held_start, horizontal,
                          other_engages)
 
@@ -35,6 +37,7 @@ class Reach:
     """The reach checks of `GeometricBackend` (module docstring)."""
 
     _last_motion_failure: MotionFailure | None = None  # the failure the last candidate's check kept, if any
+    _hub: tuple | None = None  # (the hub configuration or None,), computed once per scene (`hub`)
 
     def _held_across(self, state: State) -> bool:
         """The robot holds a tool for pushing across its gripper (a side hold)."""
@@ -261,6 +264,42 @@ class Reach:
                 motion = None
             self._memo[key] = motion
         return self._memo[key]
+
+    def hub(self) -> np.ndarray | None:
+        """Where the arm rests and every move to take a tool starts (motions.hub), in the scene as given (every
+        body at its initial pose, nothing held); computed once: the executor starts there, and a re-plan from an
+        observed world keeps it."""
+        if self._hub is None:
+            self.hold(None, None)
+            self.place(State(frozenset()))
+            self._hub = (hub(self.robot),)
+        return self._hub[0]
+
+    def grasp_path(self, tool: str, grasp, state: State) -> Motion | None:
+        """The checked path (graspplan.check_path) from the hub to the grasp's pre-grasp configuration, in
+        `state` with the hand empty and the tool out of the way (the model is left so), or None when there is
+        none (the failure kept for explain, `grasp_failure`).  Memoised by the geometric situation: the
+        executor, in the world the planner predicted, runs the same path."""
+        key = ("grasp-path", tool, None if grasp.q_pre is None else np.round(grasp.q_pre, 9).tobytes(),
+               self._situation(state))
+        if key not in self._memo:
+            start = self.hub()
+            self.hold(None, None)
+            self.place(state, ignore=(tool,))
+            motion = check_path(self.robot, start, grasp, f"grasp of {tool}") if start is not None else \
+                MotionFailure("path to the pre-grasp", f"grasp of {tool}", "no collision-free hub configuration")
+            if isinstance(motion, MotionFailure):
+                self._memo[self._failure_key(tool, grasp)] = motion
+                self._motion_failed(motion)
+                motion = None
+            self._memo[key] = motion
+        self.hold(None, None)
+        self.place(state, ignore=(tool,))
+        return self._memo[key]
+
+    def _failure_key(self, tool: str, grasp) -> tuple:
+        return ("grasp-motion", tool, np.round(grasp.pick, 6).tobytes(),
+                None if grasp.q_pre is None else np.round(grasp.q_pre, 9).tobytes(), "failure")
 
     def grasp_failure(self, tool: str, grasp) -> MotionFailure | None:
         """Why `grasp_motion` refused the grasp (None: it did not)."""

@@ -175,14 +175,15 @@ class ToolUse:
             for use in verdict.uses:
                 grasps = grasp_poses(descriptor, solid.mesh, use, where, robot=self.robot,
                                      exclude=tuple(f"{tool}#{k}" for k in range(len(solid.pieces))))
-                # the first reachable grasp whose motions (grasp line, lift) the executor can run (graspplan.py)
-                moves = [(g, self.grasp_motion(tool, g)) for g in grasps if g.reachable]
-                grasp = next((g for g, motion in moves if motion is not None), None)
+                # the first reachable grasp whose motions (the path from the hub, grasp line, lift) the executor
+                # can run (graspplan.py)
+                reachable = [g for g in grasps if g.reachable]
+                grasp = next((g for g in reachable if self._grasp_runs(tool, g, state)), None)
                 label = f"{use.contact} at {_fmt(use.point)}, {use.hold}"
                 if grasp is None:
                     why = "no reachable grasp where it lies"
-                    if moves:
-                        failure = self.grasp_failure(tool, moves[0][0])
+                    if reachable:
+                        failure = self.grasp_failure(tool, reachable[0])
                         why += f" whose motions pass ({failure})"
                     ranked.log.append(_entry(tool, mode, label, "rejected", why))
                     continue
@@ -210,6 +211,14 @@ class ToolUse:
         self._memo[key] = ranked if ranked.candidates else None
         self._reports[key] = ranked
         return self._memo[key]
+
+    def _grasp_runs(self, tool: str, grasp, state: State | None) -> bool:
+        """The executor can take the tool by the grasp: its grasp line and lift (`grasp_motion`) and, in a known
+        state (not in a relaxed view, which checks no collisions), the path to it from the hub (`grasp_path`);
+        the model is left with the hand empty and the tool out of the way."""
+        if self.grasp_motion(tool, grasp) is None:
+            return False
+        return state is None or self.relaxed or self.grasp_path(tool, grasp, state) is not None
 
     def candidate_order(self, tool: str | None, state: State | None, mode: str) -> list[int | None]:
         """The candidates of the held tool to try for a motion check in this mode, in turn: the one kept first,

@@ -2,7 +2,8 @@
 
 Every move is planned in the planner's robot model (the backend's, with what the hand holds) and carried out in
 the simulated world (affpddl.sim.world.SimWorld) with physics: joint-space paths of the motion model
-(`motions.plan` / `motions.execute`: straight segments, a carrying pose CARRY above, RRT-Connect), Cartesian lines
+(`motions.plan` / `motions.execute`: straight segments, a carrying pose CARRY above, RRT-Connect; to a grasp,
+the path the planner checked from the hub, motions.hub), Cartesian lines
 (`SimWorld.linear_path` / `move_linear`, the model's one line solver) for approaches, lifts by LIFT and put-downs.
 A grasp takes the tool as planned, along the grasp line and the lift Augment checked (`GeometricBackend.
 grasp_motion`, affpddl.semattach.graspplan), and pins it in the backend (`GeometricBackend.pinned`) while it is held; a tool let go is first put back
@@ -21,8 +22,8 @@ import numpy as np
 from affpddl.model.state import State
 from affpddl.semattach.contract import GRASP
 from affpddl.semattach.hand import HeldTool
-from affpddl.semattach.motions import Collisions, Motion, execute, frame_along, plan
-from affpddl.semattach.graspplan import LIFT
+from affpddl.semattach.motions import PATH_LIMITS, Collisions, Motion, execute, plan
+from affpddl.semattach.graspplan import LIFT, PRE_GRASP_PATH
 from affpddl.semattach.strokeplan import APPROACHES, RETREAT
 
 CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
@@ -30,6 +31,7 @@ RRT_TRIES = 3  # approach candidates given to the RRT when none is joined by str
 RRT_ITERATIONS = 300  # per approach candidate (a feasible one is found in a few dozen)
 APPROACH_SPEED = 0.08  # m/s of the gripper on an approach line
 PUT_DOWN = 0.01  # m above where it was taken from that a tool is let go
+AT_START = 0.02  # rad: the arm this near a checked path's start (every joint) runs that path from where it is
 
 
 class Taking:
@@ -44,14 +46,12 @@ class Taking:
         return self.robot.from_angles(np.asarray(self.sim.arm_angles())[self.to_model])
 
     def _home(self) -> np.ndarray:
-        """A raised, collision-free configuration over the robot's side of the table: the hub of every move."""
-        self.backend.place(State(frozenset(self.problem.init)))
-        self.robot.detach()
-        for target in ((0.35, -0.35, 1.15), (0.30, 0.0, 1.20), (0.40, 0.35, 1.15)):
-            res = self.robot.ik(frame_along(np.array(target), (0.0, 0.0, -1.0)), collision_free=True, starts=10)
-            if res.success:
-                return res.q
-        raise RuntimeError("no collision-free home configuration for the arm")
+        """Where the arm starts: the planner's hub (motions.hub, `GeometricBackend.hub`), from which it checked
+        the path to every grasp."""
+        q = self.backend.hub()
+        if q is None:
+            raise RuntimeError("no collision-free home configuration for the arm")
+        return q
 
     def go(self, q, allowed=()) -> bool:
         """Move to q along a collision-free joint-space path of the model (RRT-Connect), with physics."""
@@ -77,7 +77,7 @@ class Taking:
         g = held.grasps[mode]
         self.backend.hand.empty()
         self.backend.place(state, ignore=(tool,))
-        if not self.go(g.q_pre):
+        if not self._to_pre_grasp(tool, g, state):
             return False
         self.sim.reach_around(tool)  # the open fingers pass around the part they close on
         # the grasp's checked motions (graspplan.py): its line into the grasp pose, else its configuration
@@ -101,6 +101,22 @@ class Taking:
         self.grasps[tool] = g
         self._pin(tool, held, g)
         return self._lift(g.pick, planned)
+
+    def _to_pre_grasp(self, tool: str, g, state: State) -> bool:
+        """Move to the grasp's pre-grasp configuration along the path the planner checked from the hub
+        (`GeometricBackend.grasp_path`: the same waypoints, recomputed only when the observed world differs from
+        the predicted one); from elsewhere (a re-plan after a failed action), back to the hub first; with no
+        such path, any collision-free path from here."""
+        path = self.backend.grasp_path(tool, g, state)
+        if path is None:
+            return self.go(g.q_pre)
+        if float(np.max(np.abs(self.q_now_angles() - self.robot.to_angles(path.start)))) > AT_START:
+            back = plan(self.robot, self.q_now(), path.start, **PATH_LIMITS)
+            if back is None:
+                return self.go(g.q_pre)
+            path = back.then(path)
+        self.ran.append((PRE_GRASP_PATH, [self.robot.to_angles(q) for q in path.path]))
+        return execute(path, self.sim, self.angles)
 
     def q_now_angles(self) -> np.ndarray:
         """The arm's measured joint values in the robot model's order."""
