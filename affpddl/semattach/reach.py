@@ -278,10 +278,11 @@ class Reach:
     def grasp_path(self, tool: str, grasp, state: State) -> Motion | None:
         """The checked path (graspplan.check_path) from the hub to the grasp's pre-grasp configuration, in
         `state` with the hand empty and the tool out of the way (the model is left so), or None when there is
-        none (the failure kept for explain, `grasp_failure`).  Memoised by the geometric situation: the
+        none (the failure kept for explain, `grasp_failure`).  Memoised by the other bodies' poses: the
         executor, in the world the planner predicted, runs the same path."""
+        poses = self.poses(state)  # the world by its geometry: the same bodies where they were, the same path
         key = ("grasp-path", tool, None if grasp.q_pre is None else np.round(grasp.q_pre, 9).tobytes(),
-               self._situation(state))
+               tuple((b, np.round(T, 6).tobytes()) for b, T in sorted(poses.items()) if b != tool))
         if key not in self._memo:
             start = self.hub()
             self.hold(None, None)
