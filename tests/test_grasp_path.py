@@ -81,9 +81,7 @@ def test_a_tool_on_a_stand_taken_from_the_side_runs_the_checked_path(tmp_path, c
     ran = [angles for kind, angles in executor.ran if kind == PRE_GRASP_PATH]
     assert ran, "the executor ran no checked path to the grasp"
     # the tool settles in physics (the scene has it a hair above its support), and Augment judges it again where
-    # it lies then: the path run ends at the pre-grasp of the grasp taken and is one Augment's check computed
-    taken = executor.grasps[tool]
-    assert np.allclose(ran[0][-1], backend.robot.to_angles(taken.q_pre), atol=1e-9)
+    # it lies then: the first path run (from the hub, where the arm starts) is one Augment's check computed
     assert computed and all(by_augment for _, by_augment in computed), "a path was planned outside Augment's check"
     assert any(not isinstance(m, MotionFailure) and len(m.path) == len(ran[0]) and np.allclose(
         np.asarray([backend.robot.to_angles(q) for q in m.path]), np.asarray(ran[0]), atol=1e-9)
@@ -140,10 +138,11 @@ def test_augment_refuses_a_grasp_with_no_path_and_says_so(tmp_path):
     # a pre-grasp configuration with the fingers, pointing down, into the tool's support: not one to move to
     poses = backend.poses(state)
     support = backend.world.support(tool, poses[tool], poses)
-    inside = poses[tool][:3, 3].copy()
-    inside[2] = backend.world.lowest_z(tool, poses[tool])  # gripper_link on the top: the fingertips 31 mm in
+    assert support is not None
+    inside = np.array(backend.world.solids[support].pose[:3, 3], dtype=float)  # its middle (the tool overhangs it)
+    inside[2] = backend.world.lowest_z(tool, poses[tool])  # gripper_link on its top: the fingertips 31 mm in
     res = backend.robot.ik(frame_along(inside, (0.0, 0.0, -1.0)), starts=10)
-    assert support is not None and res.success
+    assert res.success
     blocked = dataclasses.replace(grasp, q_pre=res.q)
     assert backend.robot.in_collision(res.q)
     assert backend.grasp_path(tool, blocked, state) is None

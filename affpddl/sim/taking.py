@@ -111,12 +111,22 @@ class Taking:
         if path is None:
             return self.go(g.q_pre)
         if float(np.max(np.abs(self.q_now_angles() - self.robot.to_angles(path.start)))) > AT_START:
-            back = plan(self.robot, self.q_now(), path.start, **PATH_LIMITS)
+            back = self._path_from_here(path.start)
             if back is None:
                 return self.go(g.q_pre)
             path = back.then(path)
         self.ran.append((PRE_GRASP_PATH, [self.robot.to_angles(q) for q in path.path]))
         return execute(path, self.sim, self.angles)
+
+    def _path_from_here(self, q) -> Motion | None:
+        """A collision-free path from where the arm is to q (PATH_LIMITS); when there is none and the arm stands
+        in collision in the model (stopped against an obstacle, within the model's clearance), it first moves
+        straight up out of it (`_lift`), then plans again."""
+        motion = plan(self.robot, self.q_now(), q, **PATH_LIMITS)
+        if motion is None and Collisions(self.robot, self.q_now())(self.q_now()):
+            self._lift(self.sim.gripper_pose())
+            motion = plan(self.robot, self.q_now(), q, **PATH_LIMITS)
+        return motion
 
     def q_now_angles(self) -> np.ndarray:
         """The arm's measured joint values in the robot model's order."""
