@@ -71,7 +71,8 @@ class Taking:
     # -------------------------------------------------------- taking, letting go --
     def grasp_tool(self, tool: str, state: State, following: str | None) -> bool:
         held = self.backend.tool_in_hand(tool, state)
-        if held is None:
+        if held is None:  # judged again where it lies now (it settled or was moved): no grasp's motions pass
+            self.sim.last_failure = f"no grasp of {tool} where it lies now has motions that pass"
             return False
         mode = following if following in held.grasps else next(iter(held.grasps))
         g = held.grasps[mode]
