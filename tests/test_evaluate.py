@@ -329,3 +329,31 @@ def test_mesh_family_problems_refer_to_copies_in_out(tmp_path):
         task = load(str(DOMAIN), spec.problem)
         assert not [d for d in task.diagnostics if d.is_error]
     assert len(list((tmp_path / "out" / "meshes").iterdir())) == 2
+
+
+def test_a_tool_placed_on_a_stand_rests_there_in_physics(tmp_path):
+    """The `stand` placement puts the stand under the tool's centre of mass: no tool of the bundled grid tips
+    off it when the run starts (the long sticks, dowels and T-bars used to: their centre of mass lay beyond
+    the stand's far edge, and the planner's plans were for a tool the simulation had already dropped)."""
+    import math
+
+    from affpddl.sim.world import SimWorld
+
+    grid = load_grid(BUNDLED)
+    seen, tilts = set(), {}
+    for cell in grid.cells():
+        if cell.placement != "stand" or cell.tool.label in seen:
+            continue
+        seen.add(cell.tool.label)
+        path = tmp_path / cell.file_name(0)
+        path.write_text(cell.problem(0), encoding="utf-8")
+        scene = load(str(DOMAIN), str(path)).problem.scene
+        with SimWorld.from_scene(scene, tmp_path) as sim:
+            sim.settle(1.5)
+            # how far each body's x axis (a tool's length) has turned from level; a body rolling about its
+            # length (the umbrella's canopy is round) keeps it level
+            tilts[cell.tool.label] = max(math.degrees(math.asin(min(1.0, abs(float(sim.body_pose(b)[2, 0])))))
+                                         for b in scene.bodies)
+    assert len(seen) >= 20
+    tipped = {k: round(v, 1) for k, v in tilts.items() if v > 2.0}
+    assert not tipped, tipped

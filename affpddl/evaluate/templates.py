@@ -22,7 +22,8 @@ arm 0.075, width and thickness 0.05).
 
 Placement policies: `table` (lying on the table, its near end 0.04 m from the table's edge), `stand` (on a
 box 0.16 × 0.20 × 0.08 m whose near edge is 0.05 m behind the tool's near end: that end overhangs toward
-the robot), `turned` (as `table`, turned 180° about the vertical).
+the robot; moved back, and aside, for a tool whose centre of mass would lie beyond it or less than 0.03 m
+inside its edges, which would tip off it at the start), `turned` (as `table`, turned 180° about the vertical).
 
 `modes` says which strokes the task is expected to need (push, pull): used only to report which of the
 planner's judgements of the tool answers the cell, never given to the planner.
@@ -35,13 +36,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from affpddl.evaluate.tools import Tool, footprint
+from affpddl.evaluate.tools import Tool, footprint, rpy_matrix
 
 TABLE_TOP = 0.75
 CAN_RADIUS, CAN_HEIGHT = 0.033, 0.122
 CAN_Z = 0.811
 NEAR_X = 0.44  # m: where a placed tool's near end lies
 STAND = (0.16, 0.20, 0.08)
+STAND_BEHIND = 0.05  # m: the stand's near edge behind the tool's near end (that end overhangs toward the robot)
+STAND_MARGIN = 0.03  # m: the tool's centre of mass at least this far inside the stand's edges
 PLACEMENTS = ("table", "stand", "turned")
 
 TEMPLATES: dict[str, dict[str, float]] = {
@@ -164,9 +167,24 @@ def place(tool: Tool, policy: str, y: float) -> Placed:
     stand = None
     if policy == "stand":
         sx, sy, sz = STAND
-        stand = Box(STAND, (NEAR_X + 0.05 + sx / 2, y, TABLE_TOP + sz / 2))
+        com = np.array([x, cy]) + rpy_matrix(0.0, 0.0, yaw)[:2, :2] @ centre_of_mass(tool)[:2]
+        # the near edge STAND_BEHIND behind the near end, moved back (and aside) as far as it takes to have
+        # the tool's centre of mass STAND_MARGIN inside the stand: else the tool tips off it when let go
+        near = max(NEAR_X + STAND_BEHIND, float(com[0]) + STAND_MARGIN - sx)
+        side = float(np.clip(y, com[1] + STAND_MARGIN - sy / 2, com[1] - STAND_MARGIN + sy / 2))
+        stand = Box(STAND, (near + sx / 2, side, TABLE_TOP + sz / 2))
         top = TABLE_TOP + sz
     return Placed(x, cy, top - low + 0.001, yaw, stand)
+
+
+def centre_of_mass(tool: Tool) -> np.ndarray:
+    """The tool's centre of mass in its frame at uniform density (its parts' centroids weighted by their
+    volumes; a mesh tool: the centre of its bounds)."""
+    if not tool.parts:
+        return (np.asarray(tool.lo, dtype=float) + np.asarray(tool.hi, dtype=float)) / 2.0
+    volumes = [float(np.prod(q.dims)) if q.kind == "box" else math.pi * q.dims[0] ** 2 * q.dims[1]
+               for q in tool.parts]
+    return sum(v * np.asarray(q.xyz, dtype=float) for v, q in zip(volumes, tool.parts)) / sum(volumes)
 
 
 def tool_blocked(tool: Tool, where: Placed, lay: Layout) -> int | None:
