@@ -41,11 +41,9 @@ PLANNED = {
 }
 
 
-# Bodies a perturbed start keeps where the scene has them.  Known defect: in the push scenes, the can moved
-# 1 mm across the channel (y = ±0.001) leaves the planner without a plan (the held tool's canReachObj fails
-# though the tool is accepted and its grasp reachable); test_a_push_survives_the_can_moved_1mm_across_the_channel
-# shows it and fails loudly (strict xfail) once it is fixed, when these exceptions must go.
-KEPT = {"push-screwdriver": ("can",), "push-book": ("can",)}
+# Bodies a perturbed start keeps where the scene has them: none (the push scenes used to keep their can: moved
+# 1 mm across the channel it left no plan, test_a_push_survives_the_can_moved_1mm_across_the_channel).
+KEPT: dict[str, tuple[str, ...]] = {}
 
 
 @functools.lru_cache(maxsize=None)
@@ -222,10 +220,11 @@ def test_the_scenarios_succeed_in_simulation(name, seed):
         assert abs(can[2, 3] - rest) < 0.01
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: the can 1 mm off the channel's axis leaves no plan")
-@pytest.mark.parametrize("dy", [0.001, -0.001])
+@pytest.mark.parametrize("dy", [0.001, -0.001, 0.003, -0.003])
 def test_a_push_survives_the_can_moved_1mm_across_the_channel(dy):
-    """The can (Ø0.066 m in the 0.10 m channel) 1 mm off its axis: nothing about the push should change."""
+    """The can (Ø0.066 m in the 0.10 m channel) 1 and 3 mm off its axis: nothing about the push should change.
+    The screwdriver's handle has 9 mm a side in the slot and every reach check keeps 8 mm around a held tool:
+    the push's contact is moved aside to centre the tool in the slot (motions.Strokes._centring)."""
     import dataclasses
 
     problem = ROOT / "problems" / "push-screwdriver.pddl"

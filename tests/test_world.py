@@ -504,3 +504,21 @@ def test_regions_contain(tmp_path):
     assert c.contains((0.9, 0.049, 0.89)) and not c.contains((0.9, 0.051, 0.8))
     assert np.allclose(m.centre, (1.2, 0, 0.9), atol=1e-6)
     assert m.contains((1.2, 0, 0.9)) and m.contains((1.28, 0, 0.9)) and not m.contains((1.31, 0, 0.9))
+
+
+def test_side_gaps_are_the_gaps_to_the_walls_on_either_side(tmp_path):
+    """A 0.02 m bar in a 0.05 m slot between two boards, 3 mm off its middle: 12 mm to one board, 18 mm to the
+    other; a wall ahead counts on neither side; beside nothing within reach on a side: inf."""
+    import math
+
+    world = world_of(tmp_path, """(obstacle left :shape (box 0.2 0.01 0.1) :pose (1.0 0.03 0.8))
+    (obstacle right :shape (box 0.2 0.01 0.1) :pose (1.0 -0.03 0.8))
+    (obstacle ahead :shape (box 0.01 0.2 0.1) :pose (1.2 0 0.8))
+    (obstacle under :shape (box 0.4 0.4 0.7) :pose (1.0 0 0.35))
+    (body bar :shape (box 0.3 0.02 0.02) :pose (1.0 0.003 0.8) :mass 0.1)""", bodies=["bar"])
+    pose = np.eye(4)
+    pose[:3, 3] = (1.0, 0.003, 0.8)
+    left, right = world.side_gaps("bar", pose, (0.0, 1.0, 0.0))
+    assert abs(left - 0.012) < 1e-6 and abs(right - 0.018) < 1e-6
+    pose[:3, 3] = (0.7, 0.0, 0.8)  # out of the slot, beside nothing (the wall ahead and the block under far off)
+    assert world.side_gaps("bar", pose, (0.0, 1.0, 0.0)) == (math.inf, math.inf)

@@ -39,6 +39,8 @@ FINGERTIP = 0.031  # m from gripper_link to the fingertips along the gripper's x
 ROLLS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
 HEIGHTS = (0.35, 0.6, 0.85)  # contact heights, as fractions of the body's height
 EDGE = 0.02  # m: a pull's contact may be this far beside the body's centre line (taking it by its edge)
+CENTRING_REACH = 0.03  # m: obstacles this near a pushing tool's sides are the gap it is centred in
+CENTRING_MAX = 0.012  # m: the most a push's contact is moved aside to centre the tool in a gap
 PITCHES = (0.0, math.radians(25.0), math.radians(45.0))  # the end effector level, and pointing down at the contact
 
 
@@ -111,7 +113,8 @@ class Strokes:
                       directions: list[np.ndarray] | None = None) -> list[np.ndarray]:
         """Contact frames on the body.  Push or pull along each of `motions`: the contact on the side the
         motion comes from, x the direction of motion, level and pitched down (the hand above the contact),
-        at a low, a middle and a high point of the body, rotation about x sampled (ROLLS).  Grasp: the body's
+        at a low, a middle and a high point of the body, rotation about x sampled (ROLLS); a push with a held
+        tool moved aside to centre the tool in the gap it stands in (`_centring`).  Grasp: the body's
         upper half approached radially or from above."""
         T = self.pose_of(body, state)
         centre = T[:3, 3]
@@ -161,6 +164,7 @@ class Strokes:
     def _stroke_frames(self, body: str, state: State, mode: str, T: np.ndarray, heights, rolls,
                        directions) -> list[np.ndarray]:
         out = []
+        centre = self._centring(body, state, mode)
         for direction in (self.motions(body, state, mode) if directions is None else directions):
             point = self.contact_point(body, T, direction)
             side = np.array([-direction[1], direction[0], 0.0])
@@ -172,8 +176,38 @@ class Strokes:
                     for z in heights:
                         for roll in rolls:
                             c = point + side * shift
-                            out.append(frame_along(np.array([c[0], c[1], z]), x, roll))
+                            F = frame_along(np.array([c[0], c[1], z]), x, roll)
+                            out.append(F if centre is None else centre(F, side))
         return out
+
+    def _centring(self, body: str, state: State, mode: str):
+        """For a push with a held tool: F, side -> F moved along `side` so that the tool, as held, is centred
+        in the gap it stands in at F (a slot: the obstacles within CENTRING_REACH of it on either side,
+        `World.side_gaps`), by at most CENTRING_MAX (the contact stays on the body's face); F itself where
+        it stands beside nothing on one side or the other.  Every reach check keeps CLEARANCE around the tool:
+        a tool 9 mm a side in a slot, off its middle by 2 mm because the body is, would fail them all.  The
+        tool's pose at F is that of the first of its contacts.  None: not a push, or the bare hand."""
+        tool, grasp = self.hand.tool, self.hand.grasp
+        if mode != PUSH or tool is None or grasp is None or not self.hand.collisions:
+            return None
+        contacts = self.end_effector_contacts(self.robot_name, state, mode)
+        if not contacts:
+            return None
+        held = np.linalg.inv(contacts[0]) @ np.asarray(grasp.T_tool_in_gripper, dtype=float)
+        poses = self.poses(state)
+
+        def centred(F: np.ndarray, side: np.ndarray) -> np.ndarray:
+            left, right = self.world.side_gaps(tool, F @ held, side, poses, ignore=(body,), reach=CENTRING_REACH)
+            if math.isinf(left) or math.isinf(right):
+                return F
+            shift = float(np.clip((left - right) / 2.0, -CENTRING_MAX, CENTRING_MAX))
+            if abs(shift) < 1e-4:
+                return F
+            out = F.copy()
+            out[:3, 3] += side * shift
+            return out
+
+        return centred
 
     def arrivals(self, point: np.ndarray, state: State, mode: str) -> list[np.ndarray]:
         """Directions in which a body may arrive at a point: from each body with a free straight line to it

@@ -99,6 +99,8 @@ class World(Resting):
         self._res = coal.CollisionResult()
         self._dreq = coal.DistanceRequest()
         self._dres = coal.DistanceResult()
+        self._nreq = coal.DistanceRequest()
+        self._nreq.enable_signed_distance = True
         self._clear_reqs: dict[float, object] = {}
         self._identity = coal.Transform3s()
         self.repairs: tuple[tuple[str, object], ...] = ()  # (message, span): the mesh repairs `from_scene` made
@@ -280,6 +282,36 @@ class World(Resting):
                 d = coal.distance(p.shape, pa.tfs[i], q.shape, pb.tfs[j], self._dreq, self._dres)
                 best = min(best, float(d))
         return best
+
+    def side_gaps(self, name: str, pose, side, poses: dict | None = None, ignore: Sequence[str] = (),
+                  reach: float = 0.03) -> tuple[float, float]:
+        """The smallest gaps from the solid at `pose` to the solids beside it, on the side of the horizontal
+        unit vector `side` and on the other (inf: none within `reach`): a solid counts on a side when the line
+        between the nearest points is within 60° of that direction (a wall ahead or behind counts on neither)."""
+        pl = self._placed(name, _as_pose(pose))
+        side = np.asarray(side, dtype=float)
+        gaps = [math.inf, math.inf]
+        req = self._nreq
+        for other, _, opl in self._others(name, poses, ignore):
+            if not _overlap(pl.box, opl.box, reach):
+                continue
+            for i, p in enumerate(self._pieces[name]):
+                for j, q in enumerate(self._pieces[other]):
+                    if _box_gap(pl.aabbs[i], opl.aabbs[j]) > reach:
+                        continue
+                    self._dres.clear()
+                    d = float(coal.distance(p.shape, pl.tfs[i], q.shape, opl.tfs[j], req, self._dres))
+                    if d > reach:
+                        continue
+                    v = np.asarray(self._dres.getNearestPoint2()) - np.asarray(self._dres.getNearestPoint1())
+                    if d <= 1e-9 or float(np.linalg.norm(v)) < 1e-9:
+                        v = np.asarray(self._dres.normal, dtype=float)
+                    n = float(np.linalg.norm(v))
+                    c = float(v @ side) / n if n > 1e-12 else 0.0
+                    if abs(c) >= 0.5:
+                        k = 0 if c > 0 else 1
+                        gaps[k] = min(gaps[k], d)
+        return gaps[0], gaps[1]
 
     # ------------------------------------------------------------------------------------------ sweeps --
     def _clear_req(self, clearance: float):
