@@ -60,12 +60,14 @@ families = ["hook"]
 """
 
 
-def cell_problem(tmp_path: Path, cell_id: str, placement: str = "table") -> Path:
+def cell_problem(tmp_path: Path, cell_id: str, placement: str = "table", k: int = 0) -> Path:
+    """The cell's problem file (k >= 1: its k-th perturbed start, the tool and the can moved up to 5 mm and
+    turned up to 3 degrees, the grid's default jitter)."""
     grid = tmp_path / "g.toml"
     grid.write_text(GRID.format(domain=DOMAIN.as_posix(), placement=placement), encoding="utf-8")
     cell = next(c for c in load_grid(grid).cells() if c.id == cell_id)
-    path = tmp_path / f"{cell_id}.pddl"
-    path.write_text(cell.problem(0), encoding="utf-8")
+    path = tmp_path / cell.file_name(k)
+    path.write_text(cell.problem(k), encoding="utf-8")
     return path
 
 
@@ -179,3 +181,39 @@ def test_explain_names_the_failed_motion(tmp_path):
     for failure in data["motions"]:
         assert failure["motion"] in ("engage", "stroke", "approach", "retreat") and failure["detail"]
         assert f"the {failure['motion']} of the {failure['of']} failed: {failure['detail']}" in text
+
+
+# ----------------------------------------------------------------------------------------------- margins --
+class _Slab:
+    """A region 0.08 m deep along x about x = 0 (only `contains` is asked of a region here)."""
+
+    def contains(self, p) -> bool:
+        return abs(float(np.asarray(p)[0])) <= 0.04 + 1e-9
+
+
+def test_a_stroke_that_falls_short_still_ends_well_inside_its_region():
+    """A push toward the region's centre may end short of it where the arm reaches no further, but never with
+    the body at the region's edge: it keeps strokeplan.INSIDE within, so that a few mm of slip or lag do not
+    leave it outside (before, an end 0.04 m short of a 0.08 m region's centre was allowed: its very edge)."""
+    from affpddl.semattach.motions import ENGAGE_GAP
+    from affpddl.semattach.strokeplan import INSIDE, OVERSHOOT, stroke_ends
+
+    d, start, goal = np.array([1.0, 0.0, 0.0]), np.array([-0.2, 0.0, 0.0]), np.zeros(3)
+    ends = stroke_ends(np.eye(4), d, start, goal, _Slab())
+    arrived = [float(e[0, 3]) - ENGAGE_GAP + float(start[0]) for e in ends]  # where the body's centre ends
+    assert abs(arrived[0] - OVERSHOOT) < 1e-9  # first: a little beyond the centre
+    assert len(arrived) >= 2 and all(_Slab().contains(np.array([a - INSIDE, 0.0, 0.0])) for a in arrived)
+
+
+def test_a_long_stick_on_a_stand_pushes_through_the_slot_from_a_perturbed_start(tmp_path):
+    """The 0.65 m stick lying on a stand, its start and the can's perturbed (5 mm, 3 degrees): it plans, and in
+    physics the can ends in its region (before, the stick tipped off its stand as the run started and the
+    plan was for a tool no longer where it lay)."""
+    from click.testing import CliRunner
+
+    from affpddl.cli import main
+
+    problem = cell_problem(tmp_path, "push-0.stick-1.stand.s0", placement="stand", k=1)
+    result = CliRunner().invoke(main, ["simulate", str(DOMAIN), str(problem)])
+    assert result.exit_code == 0, result.output
+    assert "success" in result.output.splitlines()[-1]

@@ -13,7 +13,8 @@ F1 with the body arrived at the target).  The stroke begins the same way (pitch,
   joint limits, a joint-jump bound), the body out of the way (it moves ahead of the contact) and a held tool kept
   off the robot's own links (motions.Collisions); the engage gap ENGAGE_GAP closed before the body moves, and a
   region entered OVERSHOOT beyond its centre, or, where the arm's reach ends before that, up to SHORTER short of it
-  while the body still ends inside the region — the first of these ends whose line passes;
+  while the body still ends INSIDE within the region (never at its edge: a body that slips or lags on the
+  contact by a few mm would be left outside) — the first of these ends whose line passes;
 - approach: a pre-engage pose APPROACHES away from G along the mode's offsets (a push from behind the contact, a
   pull from above or the side) with a collision-free IK solution and a checked line from it into G, the body in
   place, that ends in the engage configuration, or in another IK branch at G from which the stroke line passes
@@ -43,6 +44,7 @@ from .motions import ENGAGE_GAP, Collisions
 STROKE_WAYPOINTS = 25  # waypoints of every Cartesian line of a stroke (approach, stroke, retreat)
 OVERSHOOT = 0.01  # m pushed beyond a region's centre along the stroke
 SHORTER = (0.0, 0.02, 0.04)  # m short of a region's centre a stroke may end when the arm reaches no further
+INSIDE = 0.015  # m a stroke's end that falls short keeps the body's centre inside the region (slip, lag)
 APPROACHES = (0.08, 0.13, 0.18)  # m: pre-engage offsets tried (a tool threaded through a slot needs more)
 RETREAT = 0.08  # m the contact is taken off the body after a stroke
 RETREAT_SCALES = (1.0, 0.6, 0.3)
@@ -116,7 +118,7 @@ def stroke_ends(G: np.ndarray, d: np.ndarray, start, goal, region) -> list[np.nd
     """The gripper poses a stroke from G may end at, in the order tried (module docstring)."""
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
     extras = [ENGAGE_GAP] if region is None else \
-        [ENGAGE_GAP + OVERSHOOT] + [ENGAGE_GAP - b for b in SHORTER if region.contains(goal - d * b)]
+        [ENGAGE_GAP + OVERSHOOT] + [ENGAGE_GAP - b for b in SHORTER if region.contains(goal - d * (b + INSIDE))]
     out = []
     for extra in extras:
         end = G.copy()

@@ -9,8 +9,8 @@ the one the planner checked (its end, begun where the body is now), the engage i
 other engage frames on the body for the same motion (strokeplan.other_engages: turned about the vertical by YAWS,
 the shaft swung aside, up to STROKES); each must be collision-free in the model with a held tool also clear of the
 robot's own links, its stroke line must pass (strokeplan.stroke_line: the engage gap closed before the body moves,
-a region entered OVERSHOOT beyond its centre or up to SHORTER short of it where the arm's reach ends) and its
-engage pose must be approachable.  A stroke that leaves the body short is followed by another from where it is
+a region entered OVERSHOOT beyond its centre or up to SHORTER short of it, INSIDE within it, where the arm's
+reach ends) and its engage pose must be approachable.  A stroke that leaves the body short is followed by another from where it is
 then, up to STROKE_TRIES.  After a stroke the contact is taken off the body (a push backs off, a hook is lifted).
 
 `Stroking` is a mixin of `Executor` (affpddl.sim.execute); it uses `Taking`'s moves (affpddl.sim.taking).
@@ -62,7 +62,7 @@ class Stroking:
         # the engage frames hold the contact ENGAGE_GAP off the body: it closes that gap before the body moves,
         # so the stroke is that much longer than the body's way (else it stops short: a sampled pose allows
         # 0.01 m); a region is entered a little beyond its centre, or, where the arm's reach ends before that,
-        # as far as it reaches while the body still ends well inside the region (SHORTER)
+        # as far as it reaches while the body still ends INSIDE within the region (SHORTER)
         region = self.backend.world.regions.get(target)
         planned = self.backend.stroke_motion(body, target, state, mode)
         if planned is not None:
