@@ -20,6 +20,7 @@ the real arm). It tries the direct segment first. Seeded: the same query gives t
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
@@ -246,7 +247,14 @@ TOOL_ROBOT_MARGIN = 0.004  # m kept between a held tool and the robot's own link
 class Collisions:
     """`robot.in_collision` on a copy of its geometry with, in addition, every pair of a held (attached) piece
     and a robot geometry that is not on the end effector's joint (the hand) and apart at `start`.  The copy has
-    the obstacles where they were placed when it was made: make it after placing them."""
+    the obstacles where they were placed when it was made: make it after placing them.
+
+    Answered without copying the model while it is unchanged: the robot's own check (its broadphase) for the
+    robot's pairs, then the held pieces' pairs with the links in a small model of the moving geometry alone
+    (memoised per robot geometry and start).  Once the obstacles have moved (or the geometry or margin changed),
+    the copy is made as it would have been, with the obstacles where they were at the start, and used from then
+    on: the answers are the copy's.  (It is meant for the geometry it was made with: once a tool is attached or an
+    obstacle added, the copy is of the geometry then.)"""
 
     def __init__(self, robot: RobotModel, start: np.ndarray) -> None:
         self.robot = robot
@@ -254,44 +262,145 @@ class Collisions:
         self.geom = None
         if not attached:
             return
-        geom = robot.geom.copy()
-        objs = geom.geometryObjects
-        hand = robot.model.frames[robot.ee_frame].parentJoint
-        extra = [(a, b) for a in attached for b in range(len(robot.robot_geometries)) if objs[b].parentJoint != hand]
-        base = len(geom.collisionPairs)
-        for a, b in extra:
-            geom.addCollisionPair(pin.CollisionPair(a, b))
-        gdata = pin.GeometryData(geom)
-        for k in range(len(geom.collisionPairs)):
-            gdata.collisionRequests[k].security_margin = robot.gdata.collisionRequests[k].security_margin \
-                if k < base else TOOL_ROBOT_MARGIN
-        data = robot.model.createData()
-        pin.computeCollisions(robot.model, data, geom, gdata, start, False)
-        apart = [k for k in range(base, len(geom.collisionPairs)) if not gdata.collisionResults[k].isCollision()]
-        if len(apart) < len(extra):  # touching at the start (by design, or since the grasp): not a pair to check
-            pairs = list(geom.collisionPairs)
-            geom.removeAllCollisionPairs()
-            for k in list(range(base)) + apart:
-                geom.addCollisionPair(pairs[k])
+        self.start = np.array(start, dtype=float)
+        self._key = (robot.geometry_version, robot.margin, robot.placement_version)
+        objs = robot.geom.geometryObjects
+        self._placed = [(gid, objs[gid].placement.homogeneous.copy()) for gid in range(len(objs))
+                        if objs[gid].parentJoint == 0]
+        self.tool = _tool_pairs(robot, self.start)
+        self.geom = True  # a tool is held
+        self._full = None  # the copy, made on first need (`_copy`)
+
+    def _current(self) -> bool:
+        """The robot's model is still the one this was made on, the obstacles where they were."""
+        robot = self.robot
+        if self._key == (robot.geometry_version, robot.margin, robot.placement_version):
+            return True
+        if self._key[:2] != (robot.geometry_version, robot.margin):
+            return False
+        objs = robot.geom.geometryObjects
+        if all(np.array_equal(objs[gid].placement.homogeneous, T) for gid, T in self._placed):
+            self._key = (robot.geometry_version, robot.margin, robot.placement_version)
+            return True
+        return False
+
+    def _copy(self):
+        """The robot's geometry copied with the held pieces' pairs added (those apart at the start), the obstacles
+        at their placements when this was made: (geom, gdata, data)."""
+        if self._full is None:
+            robot = self.robot
+            geom = robot.geom.copy()
+            objs = geom.geometryObjects
+            for gid, T in self._placed:
+                objs[gid].placement = pin.SE3(T[:3, :3], T[:3, 3])
+            hand = robot.model.frames[robot.ee_frame].parentJoint
+            attached = robot.attached_ids
+            extra = [(a, b) for a in attached for b in range(len(robot.robot_geometries))
+                     if objs[b].parentJoint != hand]
+            base = len(geom.collisionPairs)
+            for a, b in extra:
+                geom.addCollisionPair(pin.CollisionPair(a, b))
             gdata = pin.GeometryData(geom)
             for k in range(len(geom.collisionPairs)):
                 gdata.collisionRequests[k].security_margin = robot.gdata.collisionRequests[k].security_margin \
                     if k < base else TOOL_ROBOT_MARGIN
-        self.geom, self.gdata, self.data = geom, gdata, data
+            data = robot.model.createData()
+            pin.computeCollisions(robot.model, data, geom, gdata, self.start, False)
+            apart = [k for k in range(base, len(geom.collisionPairs)) if not gdata.collisionResults[k].isCollision()]
+            if len(apart) < len(extra):  # touching at the start (by design, or since the grasp): not a pair to check
+                pairs = list(geom.collisionPairs)
+                geom.removeAllCollisionPairs()
+                for k in list(range(base)) + apart:
+                    geom.addCollisionPair(pairs[k])
+                gdata = pin.GeometryData(geom)
+                for k in range(len(geom.collisionPairs)):
+                    gdata.collisionRequests[k].security_margin = robot.gdata.collisionRequests[k].security_margin \
+                        if k < base else TOOL_ROBOT_MARGIN
+            self._full = geom, gdata, data
+        return self._full
 
     def __call__(self, q: np.ndarray) -> bool:
         if self.geom is None:
             return self.robot.in_collision(q)
-        return bool(pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, True))
+        if self._current():
+            return self.robot.in_collision(q) or self.tool(q)
+        geom, gdata, data = self._copy()
+        return bool(pin.computeCollisions(self.robot.model, data, geom, gdata, q, True))
 
     def pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
         """The colliding pairs at q (geometry names), the held tool's pairs with the robot's links included."""
         if self.geom is None:
             return self.robot.colliding_pairs(q)
-        pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, False)
+        if self._current():
+            return self.robot.colliding_pairs(q) + self.tool.pairs(q)
+        geom, gdata, data = self._copy()
+        pin.computeCollisions(self.robot.model, data, geom, gdata, q, False)
+        objs = geom.geometryObjects
+        return [(objs[cp.first].name, objs[cp.second].name) for k, cp in enumerate(geom.collisionPairs)
+                if gdata.collisionResults[k].isCollision()]
+
+
+class _ToolPairs:
+    """The pairs of the held pieces with the robot's links off the hand that are apart at a start, in a model of
+    the robot's geometry and the held pieces alone (no obstacles): `self(q)` whether any of them collides at q."""
+
+    def __init__(self, robot: RobotModel, start: np.ndarray) -> None:
+        objs = robot.geom.geometryObjects
+        n = len(robot.robot_geometries)
+        hand = robot.model.frames[robot.ee_frame].parentJoint
+        geom = pin.GeometryModel()
+        for gid in list(range(n)) + robot.attached_ids:
+            o = objs[gid]
+            geom.addGeometryObject(pin.GeometryObject(o.name, o.parentJoint, o.parentFrame, o.placement, o.geometry))
+        held = range(n, n + len(robot.attached_ids))
+        extra = [(a, b) for a in held for b in range(n) if objs[b].parentJoint != hand]
+        for a, b in extra:
+            geom.addCollisionPair(pin.CollisionPair(a, b))
+        self.model, self.data = robot.model, robot.model.createData()
+        gdata = self._gdata(geom)
+        pin.computeCollisions(self.model, self.data, geom, gdata, start, False)
+        apart = [k for k in range(len(extra)) if not gdata.collisionResults[k].isCollision()]
+        if len(apart) < len(extra):
+            geom.removeAllCollisionPairs()
+            for k in apart:
+                geom.addCollisionPair(pin.CollisionPair(*extra[k]))
+            gdata = self._gdata(geom)
+        self.geom, self.gdata = geom, gdata
+
+    @staticmethod
+    def _gdata(geom):
+        gdata = pin.GeometryData(geom)
+        for k in range(len(geom.collisionPairs)):
+            gdata.collisionRequests[k].security_margin = TOOL_ROBOT_MARGIN
+        return gdata
+
+    def __call__(self, q: np.ndarray) -> bool:
+        if not len(self.geom.collisionPairs):
+            return False
+        return bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, True))
+
+    def pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        if not len(self.geom.collisionPairs):
+            return []
+        pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
         objs = self.geom.geometryObjects
         return [(objs[cp.first].name, objs[cp.second].name) for k, cp in enumerate(self.geom.collisionPairs)
                 if self.gdata.collisionResults[k].isCollision()]
+
+
+_TOOL_PAIRS: "weakref.WeakKeyDictionary[RobotModel, dict]" = weakref.WeakKeyDictionary()
+
+
+def _tool_pairs(robot: RobotModel, start: np.ndarray) -> _ToolPairs:
+    """The robot's _ToolPairs for its geometry now and this start, memoised (a plan checks many strokes from the
+    same start with the same held tool)."""
+    per = _TOOL_PAIRS.setdefault(robot, {})
+    key = (robot.geometry_version, start.tobytes())
+    if key not in per:
+        if len(per) > 64:
+            per.clear()
+        per[key] = _ToolPairs(robot, start)
+    return per[key]
 
 
 def lever_arms(robot: RobotModel) -> np.ndarray:

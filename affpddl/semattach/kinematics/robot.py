@@ -116,6 +116,7 @@ class RobotModel:
         self._screen: tuple | None = None  # (key, PairScreen) for in_collision in scenes of many obstacles
         self.margin = 0.0
         self._self_pairs: list[tuple[int, int]] = []
+        self._drawn: dict[int, tuple[np.random.Generator, list[np.ndarray]]] = {}  # ik's random starts, per seed
         joints = [self.model.joints[i] for i in range(1, self.model.njoints)]
         self._bounded = [j.nq == 1 for j in joints]
         self.lower = np.array([self.model.lowerPositionLimit[j.idx_q] if b else -math.pi
@@ -190,6 +191,16 @@ class RobotModel:
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         return self.from_angles(rng.uniform(self.lower, self.upper))
 
+    def _random_start(self, seed: int, k: int) -> np.ndarray:
+        """The (k+1)-th random configuration of a generator seeded by `seed` (`random_configuration` drawn k+1
+        times), memoised: every `ik` with that seed draws the same ones, in the same order."""
+        if seed not in self._drawn:
+            self._drawn[seed] = (np.random.default_rng(seed), [])
+        rng, drawn = self._drawn[seed]
+        while len(drawn) <= k:
+            drawn.append(self.random_configuration(rng))
+        return drawn[k].copy()
+
     def neutral(self) -> np.ndarray:
         return self.from_angles(np.clip(np.zeros(self.nv), self.lower, self.upper))
 
@@ -235,12 +246,11 @@ class RobotModel:
             return IKResult(None, math.inf, 0, 0, "out of reach")
         fid = self.ee_frame if frame is None else self.model.getFrameId(frame)
         goal = pin.SE3(target[:3, :3], target[:3, 3])
-        rng = np.random.default_rng(seed)
         mode = "position" if position_only else "pose"
         total, best_err, reason = 0, math.inf, "no convergence"
         for start in range(starts):
             q = (self._neutral.copy() if q0 is None else np.asarray(q0, dtype=float)) if start == 0 \
-                else self.random_configuration(rng)
+                else self._random_start(seed, start - 1)
             r = dls(self.model, self.data, fid, q, goal.translation, goal.rotation, mode=mode, damping=damping,
                     iters=max_iter, tol=tol, rot_tol=rot_tol, stall=stall, limits="angles", jacobian="frame")
             total += r.iterations
@@ -421,12 +431,19 @@ class RobotModel:
         return self._screen[1]
 
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
-        pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
-        out = []
-        for k, cp in enumerate(self.geom.collisionPairs):
-            if self.gdata.collisionResults[k].isCollision():
-                out.append((self.geom.geometryObjects[cp.first].name, self.geom.geometryObjects[cp.second].name))
-        return out
+        """The pairs (geometry names) in collision at q, in the model's order (only the broadphase's candidates
+        are checked where `in_collision` screens them: the same pairs)."""
+        if len(self.geom.collisionPairs) < PairScreen.MIN_PAIRS and not broadphase.available(self.model,
+                                                                                            self.ee_frame):
+            pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
+            hits = [k for k in range(len(self.geom.collisionPairs)) if self.gdata.collisionResults[k].isCollision()]
+        else:
+            self._update(q)
+            hits = [k for k in broadphase.candidates(self.pair_screen(), self.model, self.ee_frame, q, self.gdata,
+                                                     self.placement_version, self.data)
+                    if pin.computeCollision(self.geom, self.gdata, k)]
+        pairs, objs = self.geom.collisionPairs, self.geom.geometryObjects
+        return [(objs[pairs[k].first].name, objs[pairs[k].second].name) for k in hits]
 
 
 def boxes_from_scene(scene) -> Iterable[tuple[str, tuple[float, float, float], np.ndarray]]:
