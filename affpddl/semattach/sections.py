@@ -29,6 +29,7 @@ class ToolSections:
         self.e2 = cross3(self.d, self.e1)
         self._sec: dict = {}
         self._widths: dict = {}  # (s, c's bytes, dirs) -> widths' answer: judging asks the same few many times
+        self._cuts: dict = {}  # s -> cut(s)
 
     def section(self, s: float) -> np.ndarray:
         """3D points of the mesh's section at axis coordinate s (clamped 0.5 mm inside the tool)."""
@@ -90,7 +91,17 @@ class ToolSections:
         return self._axis_pt
 
     def cut(self, s: float) -> np.ndarray:
-        """The points where the mesh's edges cross the plane at axis coordinate s (the section's vertices)."""
+        """The points where the mesh's edges cross the plane at axis coordinate s (the section's vertices);
+        memoised on s (judging and grasping ask the same slabs again; the array is not to be changed)."""
+        key = float(s)
+        hit = self._cuts.get(key)
+        if hit is None:
+            if len(self._cuts) > 4096:
+                self._cuts.clear()
+            hit = self._cuts[key] = self._cut(key)
+        return hit
+
+    def _cut(self, s: float) -> np.ndarray:
         if not hasattr(self, "_E"):
             E = np.asarray(self.mesh.edges_unique, dtype=int)
             self._E, self._ea, self._eb = E, self.s[E[:, 0]], self.s[E[:, 1]]

@@ -62,7 +62,7 @@ class Solver:
         self.stats = stats if stats is not None else Stats()
         joints = [m.joints[j] for j in range(1, m.njoints)]
         self.memo = Memo()  # no run of dls twice (the model, data and frame are this solver's)
-        self.rng = np.random.default_rng(seed)
+        self.seed, self.drawn = seed, 0  # random(): the robot's random starts of this seed, in turn
         self.w_rot, self.damping = w_rot, damping
         # rolling the gripper about its x: the last joint, when it is a continuous joint about the ee's x
         self.roll_v, self.roll_sign = None, 1.0
@@ -104,7 +104,8 @@ class Solver:
     # -- configurations
     def random(self) -> np.ndarray:
         self.stats.integrations += 1
-        return self.robot.random_configuration(self.rng)
+        self.drawn += 1
+        return self.robot.random_start(self.seed, self.drawn - 1)
 
     def rolled(self, q: np.ndarray, a: float) -> np.ndarray:
         if self.roll_v is None or a == 0.0:
@@ -262,6 +263,6 @@ def solver(robot: RobotModel, exclude: Iterable[str] = (), seed: int = 0, stats:
     solvers[ex] = sv  # the most recently used last
     while len(solvers) > _MAX_SOLVERS:
         del solvers[next(iter(solvers))]
-    sv.rng = np.random.default_rng(seed)
+    sv.seed, sv.drawn = seed, 0
     sv.stats = stats if stats is not None else Stats()
     return sv

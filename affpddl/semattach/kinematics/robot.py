@@ -191,7 +191,7 @@ class RobotModel:
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         return self.from_angles(rng.uniform(self.lower, self.upper))
 
-    def _random_start(self, seed: int, k: int) -> np.ndarray:
+    def random_start(self, seed: int, k: int) -> np.ndarray:
         """The (k+1)-th random configuration of a generator seeded by `seed` (`random_configuration` drawn k+1
         times), memoised: every `ik` with that seed draws the same ones, in the same order."""
         if seed not in self._drawn:
@@ -250,7 +250,7 @@ class RobotModel:
         total, best_err, reason = 0, math.inf, "no convergence"
         for start in range(starts):
             q = (self._neutral.copy() if q0 is None else np.asarray(q0, dtype=float)) if start == 0 \
-                else self._random_start(seed, start - 1)
+                else self.random_start(seed, start - 1)
             r = dls(self.model, self.data, fid, q, goal.translation, goal.rotation, mode=mode, damping=damping,
                     iters=max_iter, tol=tol, rot_tol=rot_tol, stall=stall, limits="angles", jacobian="frame")
             total += r.iterations
