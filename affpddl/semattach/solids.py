@@ -5,7 +5,6 @@ checked against; the convex pieces' swept hulls, their placements, and whether p
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass, field
 from typing import Iterable
@@ -138,10 +137,32 @@ def _swept_convex(verts: np.ndarray, radius: float):
     """A coal Convex of 2n points (the piece's vertices at the start and at the end of a translation) whose
     neighbour graph contains the hull edges of the swept hull for every translation: the piece's own hull
     edges in both copies and the edges v -> v + d."""
+    pts = np.vstack([verts, verts])
+    convex = coal.Convex(_vec3s(pts), _swept_triangles(verts))  # the Convex keeps a copy of the triangles
+    if radius > 0:
+        convex.setSweptSphereRadius(float(radius))
+    return convex, convex.points()
+
+
+_TRIANGLES: dict[bytes, "coal.StdVec_Triangle"] = {}
+
+
+def _swept_triangles(verts: np.ndarray) -> "coal.StdVec_Triangle":
+    """The triangles of `_swept_convex`'s neighbour graph for these points, memoised by their bytes (every
+    backend builds its solids anew; Qhull and the loop below give the same triangles for the same points)."""
+    key = np.ascontiguousarray(verts, dtype=np.float64).tobytes()
+    tris = _TRIANGLES.get(key)
+    if tris is not None:
+        return tris
     n = len(verts)
     tris = coal.StdVec_Triangle()
     if n >= 4:
-        simplices = _hull_simplices(verts)
+        from scipy.spatial import ConvexHull
+        try:
+            hull = ConvexHull(verts)
+            simplices = hull.simplices
+        except Exception:  # flat or degenerate: few points, brute-force support is used (<= 32 points)
+            simplices = np.zeros((0, 3), dtype=int)
         edges = set()
         for a, b, c in simplices:
             a, b, c = int(a), int(b), int(c)
@@ -161,40 +182,10 @@ def _swept_convex(verts: np.ndarray, radius: float):
                     tris.append(coal.Triangle(u, w + n, u + n))
     if n == 1:  # a point pair: the support is brute force
         tris = coal.StdVec_Triangle()
-    pts = np.vstack([verts, verts])
-    convex = coal.Convex(_vec3s(pts), tris)
-    if radius > 0:
-        convex.setSweptSphereRadius(float(radius))
-    return convex, convex.points()
-
-
-_HULLS: dict[bytes, np.ndarray] = {}
-
-
-def _hull_simplices(verts: np.ndarray) -> np.ndarray:
-    """The triangles (k, 3) of Qhull's convex hull of the points (scipy's ConvexHull), none for a flat or degenerate
-    set; memoised by the points' bytes, in this process and in the analysis cache (affpddl.cache): every backend
-    builds its solids anew, and the hull is the same for the same points."""
-    key = np.ascontiguousarray(verts, dtype=np.float64).tobytes()
-    out = _HULLS.get(key)
-    if out is None:
-        from affpddl import cache
-
-        digest, tag = hashlib.sha1(key).hexdigest(), cache.code_tag((__file__,), ("scipy",))
-        z = cache.load("hull", digest, tag)
-        out = None if z is None else z.get("simplices")
-        if out is None or out.ndim != 2 or out.shape[1] != 3 or out.dtype.kind not in "iu" or \
-                (out.size and not (0 <= out.min() and out.max() < len(verts))):
-            from scipy.spatial import ConvexHull
-            try:
-                out = ConvexHull(verts).simplices
-            except Exception:  # flat or degenerate: few points, brute-force support is used (<= 32 points)
-                out = np.zeros((0, 3), dtype=int)
-            cache.store("hull", digest, tag, {"simplices": np.asarray(out, dtype=np.int64)})
-        if len(_HULLS) > 4096:
-            _HULLS.clear()
-        _HULLS[key] = out
-    return out
+    if len(_TRIANGLES) > 4096:
+        _TRIANGLES.clear()
+    _TRIANGLES[key] = tris
+    return tris
 
 
 class _Placed:
