@@ -21,6 +21,7 @@ Rules (measured in notes/shapes.md on labelled synthetic tools):
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from . import stored
 from .ends import EndThresholds, Face, FlatFace, flat_faces, inner_face, planar_faces
 from .parts import Part, PartAnalysis, analyse_parts, mesh_key
 
@@ -199,7 +201,12 @@ def describe_tool(
         return _MEMO[memo]
     if len(_MEMO) > 256:
         _MEMO.clear()
-    _MEMO[memo] = out = _describe(mesh, an, th)
+    # also kept in the analysis cache (shapes.stored), by the same geometry, analysis and thresholds
+    key = hashlib.sha1(repr(memo).encode()).hexdigest()
+    out = stored.load(key)
+    if out is None:
+        out = stored.store(key, _describe(mesh, an, th))
+    _MEMO[memo] = out
     return out
 
 
