@@ -66,6 +66,25 @@ def test_a_stored_analysis_reads_back_exactly(disk):
     assert _describe(mesh, computed, Thresholds()) == _describe(mesh, read, Thresholds())
 
 
+def test_a_stored_descriptor_reads_back_exactly_and_a_damaged_one_is_computed_again(disk):
+    from affpddl.semattach.shapes import predicates
+
+    mesh = _hook()
+    predicates._MEMO.clear()
+    computed = predicates.describe_tool(mesh)
+    (entry,) = disk.glob("descriptor-*.json")
+    assert computed.hooks and computed == _describe(mesh, parts.analyse_parts(mesh), Thresholds())
+    predicates._MEMO.clear()  # a new process: only the file is left
+    read = predicates.describe_tool(mesh.copy())
+    assert read == computed and repr(read) == repr(computed)  # the same numbers and the same Python types
+    for damage in ('{"kind": "descriptor"', entry.read_text().replace('"length":', '"length":"x",', 1)):
+        entry.write_text(damage)
+        predicates._MEMO.clear()
+        assert predicates.describe_tool(mesh) == computed  # not read: computed again and rewritten
+        assert '"length":"x"' not in entry.read_text() and entry.read_text().endswith("}")
+    predicates._MEMO.clear()
+
+
 def test_a_union_and_an_oriented_box_read_back_exactly(disk):
     first = _hook()
     (entry,) = disk.glob("union-*.npz")
