@@ -309,3 +309,65 @@ def test_the_environment_variable_forces_the_python_path():
         out[value] = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                     check=True).stdout.strip()
     assert out == {"1": "False", "0": "True", "": "True"}
+
+
+
+def _copied_check(robot: RobotModel, start: np.ndarray):
+    """The motion check as a copy of the robot's geometry makes it (the reference for motions.Collisions): the
+    robot's pairs, then each held piece with each link off the hand that is apart at `start`; q -> (collides,
+    colliding pairs)."""
+    from affpddl.semattach.motions import TOOL_ROBOT_MARGIN
+
+    geom = robot.geom.copy()
+    objs = geom.geometryObjects
+    hand = robot.model.frames[robot.ee_frame].parentJoint
+    base = len(geom.collisionPairs)
+    for a in robot.attached_ids:
+        for b in range(len(robot.robot_geometries)):
+            if objs[b].parentJoint != hand:
+                geom.addCollisionPair(pin.CollisionPair(a, b))
+    gdata = pin.GeometryData(geom)
+    for k in range(len(geom.collisionPairs)):
+        gdata.collisionRequests[k].security_margin = robot.gdata.collisionRequests[k].security_margin \
+            if k < base else TOOL_ROBOT_MARGIN
+    data = robot.model.createData()
+    pin.computeCollisions(robot.model, data, geom, gdata, start, False)
+    keep = list(range(base)) + [k for k in range(base, len(geom.collisionPairs))
+                                if not gdata.collisionResults[k].isCollision()]
+
+    def check(q):
+        pin.computeCollisions(robot.model, data, geom, gdata, q, False)
+        hits = [k for k in keep if gdata.collisionResults[k].isCollision()]
+        cps = geom.collisionPairs
+        return bool(hits), [(objs[cps[k].first].name, objs[cps[k].second].name) for k in hits]
+    return check
+
+
+def test_the_motion_check_answers_as_a_copy_of_the_geometry_made_at_its_start_would():
+    """motions.Collisions (no copy while the obstacles stay put; the held pieces' pairs in a small model) against
+    the copy it stands for, at random configurations: the same answer and the same colliding pairs in the same
+    order, before and after an obstacle moved (the check keeps the obstacles where they were when it was made)."""
+    import coal
+
+    from affpddl.semattach.kinematics import pose_matrix
+    from affpddl.semattach.motions import Collisions
+
+    rng = np.random.default_rng(5)
+    robot = _cluttered(rng)
+    robot.attach([(coal.Box(0.5, 0.02, 0.02), pose_matrix((-0.15, 0.0, 0.0)))], name="held")
+    start = robot.neutral()
+    check, reference = Collisions(robot, start), _copied_check(robot, start)
+    hits, tool_hits, n = 0, 0, 200
+    for k in range(n):
+        q = robot.random_configuration(rng)
+        if k == n // 2:  # the obstacles move after the check was made: it keeps them where they were
+            gid = robot.obstacle_ids("box0")[0]
+            T = np.eye(4)
+            T[:3, 3] = (0.6, 0.1, 0.9)
+            robot.set_obstacle_pose(gid, T)
+        hit, pairs = reference(q)
+        assert check(q) == hit and check.pairs(q) == pairs, k
+        hits += hit
+        tool_hits += any(a.startswith("held") and b in robot.robot_geometries for a, b in pairs)
+    assert 0.2 * n < hits < 0.95 * n and tool_hits > 0  # both kinds of pair were met
+    assert Collisions(robot, start)(q) == _copied_check(robot, start)(q)[0]  # made after the move: the new place
