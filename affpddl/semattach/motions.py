@@ -366,6 +366,8 @@ class _ToolPairs:
                 geom.addCollisionPair(pin.CollisionPair(*extra[k]))
             gdata = self._gdata(geom)
         self.geom, self.gdata = geom, gdata
+        objs = geom.geometryObjects
+        self.names = [(objs[cp.first].name, objs[cp.second].name) for cp in geom.collisionPairs]
 
     @staticmethod
     def _gdata(geom):
@@ -375,17 +377,16 @@ class _ToolPairs:
         return gdata
 
     def __call__(self, q: np.ndarray) -> bool:
-        if not len(self.geom.collisionPairs):
+        if not self.names:
             return False
         return bool(pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, True))
 
     def pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
-        if not len(self.geom.collisionPairs):
+        if not self.names:
             return []
         pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
-        objs = self.geom.geometryObjects
-        return [(objs[cp.first].name, objs[cp.second].name) for k, cp in enumerate(self.geom.collisionPairs)
-                if self.gdata.collisionResults[k].isCollision()]
+        results = self.gdata.collisionResults
+        return [self.names[k] for k in range(len(self.names)) if results[k].isCollision()]
 
 
 _TOOL_PAIRS: "weakref.WeakKeyDictionary[RobotModel, dict]" = weakref.WeakKeyDictionary()
