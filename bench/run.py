@@ -443,8 +443,9 @@ def before_after_rows(row, before: Path, work: Path, limit: float) -> None:
 
     - warm plan: the plan's second run in one process (a fresh backend, the process's memos warm), as the
       e2e warm rows;
-    - whole command: `python -m affpddl plan` in a fresh process; before with no cache (what it did by default)
-      and with its opt-in --cache-dir filled by a first run, after with its default analysis cache filled;
+    - whole command: `python -m affpddl plan` in a fresh process, its analysis cache filled by a first run (a
+      before with the opt-in --cache-dir instead: with no cache, what it did by default, and with that folder
+      filled);
     - the classical whole command (blocks, the Sussman anomaly)."""
     import json
 
@@ -479,6 +480,8 @@ def before_after_rows(row, before: Path, work: Path, limit: float) -> None:
         return (f"{r:.2f}x faster ({b['cpu']:.2f} -> {a['cpu']:.2f} s CPU; wall {b['wall']:.2f} -> {a['wall']:.2f} s; "
                 f"exit {b['code']} -> {a['code']})")
 
+    # a before with the opt-in --cache-dir (before the default analysis cache) is also run with it filled
+    opt_in = "--cache-dir" in child([sys.executable, "-m", "affpddl", "plan", "--help"], 60, env(before), work)["out"]
     for problem in scenarios():
         print(f"before/after: {problem.name} ...", file=sys.stderr, flush=True)
         out = {name: [] for name, _ in trees}
@@ -490,15 +493,16 @@ def before_after_rows(row, before: Path, work: Path, limit: float) -> None:
         args = ["plan", str(DOMAIN), str(problem), "-o", str(work / "ba.xml"), "--timeout", str(limit)]
         cached_before = args + ["--cache-dir", str(work / "ba-cache-dir")]
         whole(ROOT, args)  # the analysis cache filled (after)
-        whole(before, cached_before)  # its opt-in cache filled (before)
+        whole(before, cached_before if opt_in else args)  # its cache filled (before)
         runs = {"bare": [], "cached": [], "after": []}
         for _ in range(2):
             runs["bare"].append(whole(before, args))
-            runs["cached"].append(whole(before, cached_before))
+            if opt_in:
+                runs["cached"].append(whole(before, cached_before))
             runs["after"].append(whole(ROOT, args))
         row(f"before/after, whole command: {problem.stem}", "report",
-            ratio_text(best(runs["bare"]), best(runs["after"])) + "; before with its --cache-dir filled: "
-            + ratio_text(best(runs["cached"]), best(runs["after"])).split(" (")[0], None)
+            ratio_text(best(runs["bare"]), best(runs["after"])) + ("; before with its --cache-dir filled: "
+            + ratio_text(best(runs["cached"]), best(runs["after"])).split(" (")[0] if opt_in else ""), None)
     args = ["plan", str(ROOT / "domains" / "blocks.pddl"), str(ROOT / "problems" / "sussman.pddl"),
             "-o", str(work / "ba-blocks.xml")]
     runs = {name: [whole(tree, args) for _ in range(3)] for name, tree in trees}
