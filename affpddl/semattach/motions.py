@@ -32,6 +32,7 @@ from affpddl.model.state import State
 from .cartesian import Line, LineFailure, cartesian_line  # noqa: F401  (the motion model's lines)
 from .contract import GRASP, PUSH
 from .kinematics import RobotModel
+from .kinematics.frames import cross3
 
 ENGAGE_GAP = 0.015  # m between the contact and the object's surface at the engage pose
 CLEARANCE = 0.008  # m: every reach check keeps the arm (and a held tool) this far from everything else
@@ -52,8 +53,8 @@ def frame_along(origin, x_axis, roll: float = 0.0) -> np.ndarray:
     """A 4x4 frame at origin whose x is `x_axis`, z as close to world up as possible, then rolled about x."""
     x = _unit(np.asarray(x_axis, dtype=float))
     up = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.95 else np.array([1.0, 0.0, 0.0])
-    y = _unit(np.cross(up, x))
-    z = np.cross(x, y)
+    y = _unit(cross3(up, x))  # np.cross's products and differences, without its ~20 µs of overhead
+    z = cross3(x, y)
     c, s = math.cos(roll), math.sin(roll)
     y, z = c * y + s * z, -s * y + c * z
     T = np.eye(4)
