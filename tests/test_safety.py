@@ -343,6 +343,7 @@ def test_the_planner_reads_only_the_files_it_is_given(tmp_path, command, domain,
     assert opened_named >= {(ROOT / domain).resolve(), (ROOT / problem).resolve()}, "the given files were not read?"
     if no_cache:
         assert not in_cache and not cache_dir.exists(), in_cache
-    else:  # the grammar's tables; the shape analyses where there is geometry
+    else:  # the grammar's tables; the shape analyses and tool descriptors where there is geometry
         kinds = {p.name.split("-")[0] for p in cache_dir.iterdir()}
-        assert kinds == ({"lalr"} if command == "check" or "blocks" in domain else {"lalr", "parts", "union", "obb"})
+        assert kinds == ({"lalr"} if command == "check" or "blocks" in domain
+                         else {"lalr", "parts", "union", "obb", "descriptor"})
