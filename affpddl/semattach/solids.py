@@ -137,6 +137,23 @@ def _swept_convex(verts: np.ndarray, radius: float):
     """A coal Convex of 2n points (the piece's vertices at the start and at the end of a translation) whose
     neighbour graph contains the hull edges of the swept hull for every translation: the piece's own hull
     edges in both copies and the edges v -> v + d."""
+    pts = np.vstack([verts, verts])
+    convex = coal.Convex(_vec3s(pts), _swept_triangles(verts))  # the Convex keeps a copy of the triangles
+    if radius > 0:
+        convex.setSweptSphereRadius(float(radius))
+    return convex, convex.points()
+
+
+_TRIANGLES: dict[bytes, "coal.StdVec_Triangle"] = {}
+
+
+def _swept_triangles(verts: np.ndarray) -> "coal.StdVec_Triangle":
+    """The triangles of `_swept_convex`'s neighbour graph for these points, memoised by their bytes (every
+    backend builds its solids anew; Qhull and the loop below give the same triangles for the same points)."""
+    key = np.ascontiguousarray(verts, dtype=np.float64).tobytes()
+    tris = _TRIANGLES.get(key)
+    if tris is not None:
+        return tris
     n = len(verts)
     tris = coal.StdVec_Triangle()
     if n >= 4:
@@ -165,11 +182,10 @@ def _swept_convex(verts: np.ndarray, radius: float):
                     tris.append(coal.Triangle(u, w + n, u + n))
     if n == 1:  # a point pair: the support is brute force
         tris = coal.StdVec_Triangle()
-    pts = np.vstack([verts, verts])
-    convex = coal.Convex(_vec3s(pts), tris)
-    if radius > 0:
-        convex.setSweptSphereRadius(float(radius))
-    return convex, convex.points()
+    if len(_TRIANGLES) > 4096:
+        _TRIANGLES.clear()
+    _TRIANGLES[key] = tris
+    return tris
 
 
 class _Placed:
