@@ -83,6 +83,8 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         self.pinned: dict[str, HeldTool] = {}
         self._trial: dict[tuple, dict[str, int]] = {}  # a tool's key -> {mode: the candidate being tried}
         self._reports: dict[tuple, object] = {}  # a tool's key -> its ranked candidates (tooluse._Ranked)
+        # tool -> {mode: {(check, situation): check(k)}}: what the held tool passed since it was taken (one grasp)
+        self._episodes: dict[str, dict] = {}
         # physics: a physcheck.PhysicsCheck that must confirm every stroke the reach checks keep (None: off)
         self.physics = physics
 
@@ -93,7 +95,7 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         view._memo = {}
         view.notes = []
         view.motion_failures, view.checked_strokes = [], []
-        view._trial, view._reports = {}, {}
+        view._trial, view._reports, view._episodes = {}, {}, {}
         return view
 
     # ------------------------------------------------------------ the state --
@@ -168,6 +170,8 @@ class GeometricBackend(Reach, Strokes, ToolUse):
         spec = EVALUATORS.get(evaluator)
         if spec is None or spec.kind != PREDICATE:
             raise KeyError(f"no built-in evaluator named {evaluator!r}")
+        if self._episodes:
+            self.end_episodes(state)  # a tool seen not held is taken anew next time (tooluse.ToolUse)
         return bool(getattr(self, evaluator.replace("-", "_"))(*args, state))
 
     def sample(self, evaluator: str, entity: str, params: tuple, state: State) -> list[str]:

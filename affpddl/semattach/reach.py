@@ -83,15 +83,26 @@ class Reach:
 
     def _over_candidates(self, robot: str, state: State, mode: str, check: str, one):
         """`one(k)` for the held tool's candidates (tooluse.ToolUse.candidate_order: the one kept first, then
-        in rank order), each held by its own grasp.  The answer of the first candidate that also passes every
-        check it passed before (`ToolUse.checks_of`), which is then kept for the mode; when none does, the
-        first that passes this check alone, kept with this check as the only one so far.  None: none passes."""
+        in rank order), each held by its own grasp.  The tool is held one way while it stays in the hand: a
+        candidate counts only when, held by its grasp, it also passes every check the tool passed since it was
+        taken (`ToolUse.episode_checks`, any mode, each with the candidate of its mode held by the same grasp,
+        `ToolUse.held_as`).  The answer of the first such candidate that also passes every check it passed
+        before (`ToolUse.checks_of`), which is then kept for the mode (and the other modes' candidates held so);
+        when none does, the first such, kept with this check as the only one so far.  None: none passes; when
+        one passes this check but not held as the tool already is for another check, the conflict is noted
+        for explain (one grasp serves not both uses: the tool must be put down and taken again)."""
         tool = self.held_tool(robot, state)
         order = self.candidate_order(tool, state, mode)
-        if order == [None]:
-            return one(None)
+        if order == [None]:  # one candidate (its checks recorded, as any kept one's) or nothing to choose
+            choose = tool is not None and not self.relaxed and not (tool in self.pinned and self.is_held(tool, state))
+            ranked = self._ranked(tool, state) if choose else None
+            if ranked is None or not ranked.candidates.get(mode):
+                return one(None)
+            order = [0]
         earlier = self.checks_of(tool, state, mode)
-        failed, alone = [], None
+        episode = self.episode_checks(tool) if not self.relaxed else {}
+        key = (check, self._situation(state))
+        failed, alone, clash = [], None, None
         for k in order:
             self._last_motion_failure = None
             with self.trying_candidate(tool, state, mode, k):
@@ -102,8 +113,13 @@ class Reach:
                 continue
             if self.relaxed:
                 return out
+            held, why = self._held_one_way(tool, state, mode, k, episode, key)
+            if held is None:
+                clash = clash or (k, why, list(failed))
+                failed.append((k, why))
+                continue
             if alone is None:
-                alone = (k, out)
+                alone = (k, out, held)
             missed = None
             for name, fn in earlier:
                 with self.trying_candidate(tool, state, mode, k):
@@ -111,13 +127,49 @@ class Reach:
                         missed = name
                         break
             if missed is None:
-                self.keep_candidate(tool, state, mode, k, failed, (check, one))
+                self._keep_held(tool, state, mode, k, failed, (check, one), held, key)
                 return out
             failed.append((k, missed))
         if alone is None:
+            if clash is not None:
+                self.conflict(tool, state, mode, clash[0], clash[2], clash[1])
             return None
-        self.keep_candidate(tool, state, mode, alone[0], failed, (check, one), afresh=True)
+        self._keep_held(tool, state, mode, alone[0], failed, (check, one), alone[2], key, afresh=True)
         return alone[1]
+
+    def _keep_held(self, tool: str, state: State, mode: str, k: int, failed: list, check: tuple, held: dict,
+                   key: tuple, *, afresh: bool = False) -> None:
+        """Keep candidate k for the mode (`ToolUse.keep_candidate`), the other modes' candidates held as it is
+        (`held`: mode -> candidate), and record the check for the time the tool stays held."""
+        self.keep_candidate(tool, state, mode, k, failed, check, afresh=afresh)
+        for m, j in held.items():
+            if m != mode:
+                self.keep_with(tool, state, m, j)
+        self.record_episode(tool, mode, key, check[1])
+
+    def _held_one_way(self, tool: str, state: State, mode: str, k: int, episode: dict,
+                      key: tuple) -> tuple[dict | None, str]:
+        """({mode: its candidate held as candidate k of `mode` is}, "") when held so the tool passes every check
+        of `episode` (mode -> [((name, situation), check(j))]; this check, `key`, left out); else (None, why)."""
+        grasp = self.candidate_grasp(tool, state, mode, k)
+        held: dict[str, int] = {}
+        for m, checks in episode.items():
+            checks = [(name, fn) for name, fn in checks if (m, name) != (mode, key)]
+            if not checks:
+                continue
+            j = self.held_as(tool, state, grasp, m)
+            kept = self.kept_grasp(tool, state, m)
+            by = "" if kept is None else f" by the grasp at {_fmt(kept.grasp_point)}"
+            if j is None:
+                return None, (f"one grasp serves not both uses: held so, the tool has no {m} use, and since it was "
+                              f"taken it is held for a {m} ({checks[0][0][0]}){by}")
+            for (name, _), fn in checks:
+                with self.trying_candidate(tool, state, m, j):
+                    if fn(j) is None:
+                        return None, (f"one grasp serves not both uses: held so, the {m}'s {name} fails, and since "
+                                      f"it was taken it is held for that {m}{by}")
+            held[m] = j
+        return held, ""
 
     def _hold_key(self, tool: str | None, state: State, mode: str, k: int | None):
         """How the tool is held, for a memo key: candidate k, or with none chosen (a pinned hold, one candidate)
@@ -344,3 +396,7 @@ class Reach:
         if record not in self.motion_failures:
             self.motion_failures.append(record)
         self._note(str(failure))
+
+
+def _fmt(p) -> str:
+    return "(" + ", ".join(f"{float(v):.3f}" for v in p) + ")"

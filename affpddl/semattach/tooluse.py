@@ -122,7 +122,7 @@ class ToolUse:
         pick = {m: trial.get(m, ranked.kept.get(m, 0)) for m in ranked.candidates}
         at = tuple(sorted(pick.items()))
         if at not in ranked.held:
-            held = HeldTool(tool, {}, {}, {m: list(c) for m, c in ranked.candidates.items()})
+            held = HeldTool(tool, {}, {}, dict(ranked.candidates))  # the lists shared: a grasp held_as adds
             for m, k in pick.items():
                 held.grasps[m] = ranked.candidates[m][k]
                 held.contacts[m] = [tip_frame(held.grasps[m])]
@@ -232,6 +232,89 @@ class ToolUse:
         k = ranked.kept.get(mode, 0)
         return [k] + [j for j in range(len(ranked.candidates[mode])) if j != k]
 
+    def held_as(self, tool: str, state: State | None, grasp, mode: str) -> int | None:
+        """The tool's candidate for `mode` held by the same physical grasp as `grasp` (its tool-in-gripper
+        transform within SAME_HOLD): one already ranked, else the grasp shared with a use of the mode that
+        admits it (`_shared_use`, appended to the mode's candidates); None: the tool held so serves no use of
+        the mode (a re-grasp would be needed)."""
+        ranked = self._ranked(tool, state)
+        if ranked is None or mode not in ranked.candidates:
+            return None
+        found = ranked.candidates[mode]
+        for k, g in enumerate(found):
+            if same_hold(g, grasp):
+                return k
+        shared = self._shared_use(grasp, ranked.uses_of.get(mode, []))
+        if shared is None:
+            return None
+        found.append(shared)
+        k = len(found) - 1
+        entry = _entry(tool, mode, f"{shared.use.contact} at {_fmt(shared.use.point)}, {shared.use.hold}",
+                       "candidate", "")
+        entry.update(rank=k + 1, lever=round(float(shared.lever), 4), approach=shared.approach,
+                     grasp=[round(float(v), 4) for v in shared.grasp_point])
+        ranked.log.append(entry)
+        ranked.entries[(mode, k)] = entry
+        return k
+
+    def episode_checks(self, tool: str | None) -> dict[str, list[tuple]]:
+        """The motion checks the held tool passed since it was last seen not held (mode -> [(name, check(k))]):
+        while it stays in the hand it is held one way, so a candidate for any mode must also pass these held as
+        it is (`held_as`).  The planner's runs tick from a state where it lies (`end_episodes`)."""
+        found = self._episodes.get(tool) if tool is not None else None
+        return {m: list(c.items()) for m, c in found.items()} if found else {}
+
+    def record_episode(self, tool: str, mode: str, key: tuple, check) -> None:
+        """A motion check (`key`: its name and situation; `check(k)`) the kept candidate passed while the tool
+        is held."""
+        if not self.relaxed:
+            self._episodes.setdefault(tool, {}).setdefault(mode, {})[key] = check
+
+    def end_episodes(self, state: State) -> None:
+        """Every tool not held in `state` is no longer held as it was: its recorded checks are forgotten (the
+        next time it is taken, it may be taken another way)."""
+        for tool in [t for t in self._episodes if not self.is_held(t, state)]:
+            del self._episodes[tool]
+
+    def candidate_grasp(self, tool: str, state: State | None, mode: str, k: int):
+        """The k-th candidate grasp of the tool for the mode."""
+        return self._ranked(tool, state).candidates[mode][k]
+
+    def kept_grasp(self, tool: str, state: State | None, mode: str):
+        """The grasp kept for the mode (None: the tool has no candidate for it)."""
+        ranked = self._ranked(tool, state)
+        if ranked is None or mode not in ranked.candidates:
+            return None
+        return ranked.candidates[mode][ranked.kept.get(mode, 0)]
+
+    def keep_with(self, tool: str, state: State | None, mode: str, k: int) -> None:
+        """Keep the k-th candidate for the mode because the tool is held by its grasp for another mode
+        (`held_as`): its checks stay (it passed them held so)."""
+        ranked = self._ranked(tool, state)
+        if ranked is None or self.relaxed:
+            return
+        before = ranked.kept.get(mode, 0)
+        if before != k and ranked.entries[(mode, before)]["verdict"] == "kept":
+            ranked.entries[(mode, before)].update(verdict="candidate")
+        ranked.entries[(mode, k)].update(verdict="kept", failed="")
+        ranked.kept[mode] = k
+
+    def conflict(self, tool: str, state: State | None, mode: str, k: int, failed: list, why: str) -> None:
+        """Candidate k passes the mode's own checks but not with the tool held as another mode's kept candidate
+        has it (`why`): noted for explain, the candidate's entry "failed" with it; `failed`: (j, name) of the
+        candidates tried before it."""
+        ranked = self._ranked(tool, state)
+        if ranked is None or self.relaxed:
+            return
+        for j, name in failed:
+            if ranked.entries[(mode, j)]["verdict"] != "kept":
+                ranked.entries[(mode, j)].update(verdict="failed", failed=f"the {name}")
+        if ranked.entries[(mode, k)]["verdict"] != "kept":
+            ranked.entries[(mode, k)].update(verdict="failed", failed=why)
+        g = ranked.candidates[mode][k]
+        self._note(f"{tool} for {mode}: candidate {k + 1} (grasp at {_fmt(g.grasp_point)}, {g.use.hold}) not "
+                   f"usable while the tool is held for another use: {why}")
+
     def checks_of(self, tool: str, state: State | None, mode: str) -> list[tuple]:
         """The motion checks the kept candidate passed for the mode, (name, check(k)), in the order asked."""
         ranked = self._ranked(tool, state)
@@ -293,28 +376,37 @@ class ToolUse:
         admits it (the same hold and axis, the grasp point inside its grasp segment, a lever long enough):
         the tool is not regrasped between strokes, a different part of it makes the contact (the thesis's
         claw pulls, the back of the same hammer's head pushes)."""
-        from affpddl.semattach.grasps import tip_frame
-
         if len(held.grasps) < 2:
             return
         first = max(held.grasps, key=lambda m: needed.get(m, 0.0))
         g = held.grasps[first]
         for other in [m for m in held.grasps if m != first]:
-            for use in uses_of.get(other, []):
-                ax = np.asarray(use.axis, dtype=float)
-                if use.hold != g.hold or float(ax @ np.asarray(g.use.axis, dtype=float)) < 1.0 - 1e-6:
-                    continue
-                t = float(np.asarray(g.grasp_point, dtype=float) @ ax)
-                lo, hi = sorted(float(np.asarray(p, dtype=float) @ ax) for p in use.grasp_segment)
-                lever = float(np.asarray(use.point, dtype=float) @ ax) - t
-                if not lo - 1e-6 <= t <= hi + 1e-6 or lever < use.need - 1e-9:
-                    continue
-                shared = dataclasses.replace(g, use=use, lever=lever, tip_in_gripper=None)
-                shared = dataclasses.replace(shared, tip_in_gripper=tip_frame(shared))
-                held.grasps[other], held.contacts[other] = shared, [shared.tip_in_gripper]
-                self._note(f"{tool} for {other}: held as for {first} (grasp at {_fmt(g.grasp_point)}), contact "
-                           f"{use.contact} at {_fmt(use.point)}, lever {lever:.3f} m")
-                break
+            shared = self._shared_use(g, uses_of.get(other, []))
+            if shared is None:
+                continue
+            held.grasps[other], held.contacts[other] = shared, [shared.tip_in_gripper]
+            use = shared.use
+            self._note(f"{tool} for {other}: held as for {first} (grasp at {_fmt(g.grasp_point)}), contact "
+                       f"{use.contact} at {_fmt(use.point)}, lever {shared.lever:.3f} m")
+
+    @staticmethod
+    def _shared_use(g, uses: list):
+        """The grasp `g` (held the same way) used for the first of `uses` that admits it: the same hold and
+        axis, the grasp point inside the use's grasp segment, a lever long enough; None: none does."""
+        from affpddl.semattach.grasps import tip_frame
+
+        for use in uses:
+            ax = np.asarray(use.axis, dtype=float)
+            if use.hold != g.hold or float(ax @ np.asarray(g.use.axis, dtype=float)) < 1.0 - 1e-6:
+                continue
+            t = float(np.asarray(g.grasp_point, dtype=float) @ ax)
+            lo, hi = sorted(float(np.asarray(p, dtype=float) @ ax) for p in use.grasp_segment)
+            lever = float(np.asarray(use.point, dtype=float) @ ax) - t
+            if not lo - 1e-6 <= t <= hi + 1e-6 or lever < use.need - 1e-9:
+                continue
+            shared = dataclasses.replace(g, use=use, lever=lever, tip_in_gripper=None)
+            return dataclasses.replace(shared, tip_in_gripper=tip_frame(shared))
+        return None
 
     def prototypes(self) -> list:
         """The prototypes computed so far (one per stroke mode and set of targets), in the order computed."""
@@ -334,6 +426,15 @@ class _Ranked:
     log: list[dict] = dataclasses.field(default_factory=list)  # every use judged, for explain's JSON
     entries: dict[tuple, dict] = dataclasses.field(default_factory=dict)  # (mode, k) -> its entry in log
     checks: dict[str, list] = dataclasses.field(default_factory=dict)  # mode -> (name, check(k)) the kept passed
+
+
+SAME_HOLD = 1e-6  # m and rad (entries of the tool-in-gripper transform): two grasps this close are one
+
+
+def same_hold(a, b) -> bool:
+    """Two grasps hold the tool the same way: their tool-in-gripper transforms agree within SAME_HOLD."""
+    return bool(np.allclose(np.asarray(a.T_tool_in_gripper, dtype=float), np.asarray(b.T_tool_in_gripper, dtype=float),
+                            atol=SAME_HOLD))
 
 
 def _proto_rank(p) -> tuple:
