@@ -78,3 +78,39 @@ def test_the_hammer_pulls_and_pushes_held_one_way():
     uses = _uses_after_augment(plan)
     assert {mode for _, mode, _, _ in uses} == {"pull", "push"}, uses
     _one_grasp(plan)
+
+
+def test_the_grasp_taken_is_pinned_for_every_mode_it_serves_not_the_first_candidates():
+    """In the observed world the tool is ranked afresh and each mode's kept candidate is the first again; Augment
+    takes the candidate its port names (here the pull's second, hold B), and the model of the tool in the hand
+    must be hold B for the push too (the push's second candidate), not the push's first (hold A), which is not
+    what the hand holds.  Before, the pinned tool had only the pull: the push's conditions then failed."""
+    from types import SimpleNamespace
+
+    from affpddl.semattach.hand import HeldTool
+    from affpddl.semattach.tooluse import ToolUse, _Ranked
+    from affpddl.sim.taking import Taking
+
+    def grasp(dz: float, tip: float):
+        T, C = np.eye(4), np.eye(4)
+        T[2, 3], C[0, 3] = dz, tip
+        return SimpleNamespace(T_tool_in_gripper=T, tip_in_gripper=C)
+
+    pull_a, pull_b, push_a, push_b = grasp(0.0, 0.1), grasp(0.05, 0.2), grasp(0.0, 0.3), grasp(0.05, 0.4)
+    ranked = _Ranked(("held", "hammer"), candidates={"pull": [pull_a, pull_b], "push": [push_a, push_b]})
+
+    class Backend(ToolUse):
+        relaxed = False
+
+        def __init__(self) -> None:
+            self.pinned, self.hand = {}, SimpleNamespace(refresh=lambda: None)
+
+        def _ranked(self, tool, state):
+            return ranked
+
+    backend = Backend()
+    held = HeldTool("hammer", {"pull": pull_b, "push": push_a}, {}, dict(ranked.candidates))
+    Taking._pin(SimpleNamespace(backend=backend), "hammer", held, pull_b, None)
+    pinned = backend.pinned["hammer"]
+    assert pinned.grasps == {"pull": pull_b, "push": push_b}
+    assert np.allclose(pinned.contacts["push"][0], push_b.tip_in_gripper)

@@ -24,6 +24,7 @@ from affpddl.semattach.contract import GRASP
 from affpddl.semattach.hand import HeldTool
 from affpddl.semattach.motions import PATH_LIMITS, Collisions, Motion, execute, plan
 from affpddl.semattach.graspplan import LIFT, PRE_GRASP_PATH
+from affpddl.semattach.grasps import tip_frame
 from affpddl.semattach.strokeplan import APPROACHES, RETREAT
 
 CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
@@ -100,7 +101,7 @@ class Taking:
         self.sim.attach(tool)
         self.mode = mode
         self.grasps[tool] = g
-        self._pin(tool, held, g)
+        self._pin(tool, held, g, state)
         return self._lift(g.pick, planned)
 
     def _to_pre_grasp(self, tool: str, g, state: State) -> bool:
@@ -139,15 +140,19 @@ class Taking:
         steps = max(1, math.ceil(length / (len(path) - 1) / APPROACH_SPEED / self.sim.time_step))
         return self.sim.move_arm(path[1:], steps, smooth=False)
 
-    def _pin(self, tool: str, held: HeldTool, g) -> None:
+    def _pin(self, tool: str, held: HeldTool, g, state: State) -> None:
         """From now on the backend's model of the tool in the hand is the grasp taken: its modes held the same
         way (the same tool-in-gripper transform), with their contacts.  Left to itself the backend would judge
         the tool again whenever a body moved (the prototype's targets move with it) and might hold it otherwise
-        in the model than it is held in the hand."""
-        same = [k for k, v in held.grasps.items()
-                if np.allclose(v.T_tool_in_gripper, g.T_tool_in_gripper, atol=1e-9)]
-        self.backend.pinned[tool] = HeldTool(tool, {k: held.grasps[k] for k in same},
-                                             {k: held.contacts[k] for k in same if k in held.contacts})
+        in the model than it is held in the hand.  The other modes use the same grasp (`ToolUse.held_as`), not
+        the candidates kept for them: in an observed world the tool is ranked afresh, its kept candidates the
+        first again."""
+        grasps = {}
+        for mode in held.candidates:  # every mode the tool held so serves: its candidate of that grasp, any rank
+            k = self.backend.held_as(tool, state, g, mode)
+            if k is not None:
+                grasps[mode] = self.backend.candidate_grasp(tool, state, mode, k)
+        self.backend.pinned[tool] = HeldTool(tool, grasps, {m: [tip_frame(v)] for m, v in grasps.items()})
         self.backend.hand.refresh()  # attach the pinned grasp's geometry on the next check
 
     def _lift(self, pose: np.ndarray, planned=None) -> bool:
