@@ -98,28 +98,28 @@ class Reach:
             ranked = self._ranked(tool, state) if choose else None
             if ranked is None or not ranked.candidates.get(mode):
                 return one(None)
-            order = [0]
         earlier = self.checks_of(tool, state, mode)
         episode = self.episode_checks(tool) if not self.relaxed else {}
         key = (check, self._situation(state))
         failed, alone, clash = [], None, None
-        for k in order:
+        for k in order:  # k None: the only candidate, held as it is (its memo keys as before), index 0
+            i = 0 if k is None else k
             self._last_motion_failure = None
             with self.trying_candidate(tool, state, mode, k):
                 out = one(k)
             if out is None:
                 why = self._last_motion_failure
-                failed.append((k, check if why is None else f"{check} ({why.motion} of the {why.what}: {why.detail})"))
+                failed.append((i, check if why is None else f"{check} ({why.motion} of the {why.what}: {why.detail})"))
                 continue
             if self.relaxed:
                 return out
-            held, why = self._held_one_way(tool, state, mode, k, episode, key)
+            held, why = self._held_one_way(tool, state, mode, i, episode, key)
             if held is None:
-                clash = clash or (k, why, list(failed))
-                failed.append((k, why))
+                clash = clash or (i, why, list(failed))
+                failed.append((i, why))
                 continue
             if alone is None:
-                alone = (k, out, held)
+                alone = (i, out, held)
             missed = None
             for name, fn in earlier:
                 with self.trying_candidate(tool, state, mode, k):
@@ -127,9 +127,9 @@ class Reach:
                         missed = name
                         break
             if missed is None:
-                self._keep_held(tool, state, mode, k, failed, (check, one), held, key)
+                self._keep_held(tool, state, mode, i, failed, (check, one), held, key)
                 return out
-            failed.append((k, missed))
+            failed.append((i, missed))
         if alone is None:
             if clash is not None:
                 self.conflict(tool, state, mode, clash[0], clash[2], clash[1])
@@ -163,9 +163,10 @@ class Reach:
             if j is None:
                 return None, (f"one grasp serves not both uses: held so, the tool has no {m} use, and since it was "
                               f"taken it is held for a {m} ({checks[0][0][0]}){by}")
+            jk = None if len(self.candidate_order(tool, state, m)) == 1 else j  # the only one: as it was asked
             for (name, _), fn in checks:
-                with self.trying_candidate(tool, state, m, j):
-                    if fn(j) is None:
+                with self.trying_candidate(tool, state, m, jk):
+                    if fn(jk) is None:
                         return None, (f"one grasp serves not both uses: held so, the {m}'s {name} fails, and since "
                                       f"it was taken it is held for that {m}{by}")
             held[m] = j
