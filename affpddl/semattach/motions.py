@@ -42,6 +42,19 @@ HEIGHTS = (0.35, 0.6, 0.85)  # contact heights, as fractions of the body's heigh
 EDGE = 0.02  # m: a pull's contact may be this far beside the body's centre line (taking it by its edge)
 CENTRING_REACH = 0.03  # m: obstacles this near a pushing tool's sides are the gap it is centred in
 CENTRING_MAX = 0.012  # m: the most a push's contact is moved aside to centre the tool in a gap
+
+
+def centring_shift(left: float, right: float) -> float:
+    """How far to move a pushing tool along `side` to centre it in the gap it stands in, from its gaps on that
+    side (`left`) and the other (`right`, `World.side_gaps`): half their difference, at most CENTRING_MAX;
+    0 beside nothing on one side (inf) or off the middle by less than 0.1 mm.  The strokes' engage frames
+    (`Strokes._centring`) and the tool prototype's link (prototype.py) are centred by it."""
+    if math.isinf(left) or math.isinf(right):
+        return 0.0
+    shift = float(np.clip((left - right) / 2.0, -CENTRING_MAX, CENTRING_MAX))
+    return 0.0 if abs(shift) < 1e-4 else shift
+
+
 PITCHES = (0.0, math.radians(25.0), math.radians(45.0))  # the end effector level, and pointing down at the contact
 # the hub: the gripper pointing down at one of these world points (m), the first with a collision-free IK
 HUB_TARGETS = ((0.35, -0.35, 1.15), (0.30, 0.0, 1.20), (0.40, 0.35, 1.15))
@@ -204,11 +217,9 @@ class Strokes:
         poses = self.poses(state)
 
         def centred(F: np.ndarray, side: np.ndarray) -> np.ndarray:
-            left, right = self.world.side_gaps(tool, F @ held, side, poses, ignore=(body,), reach=CENTRING_REACH)
-            if math.isinf(left) or math.isinf(right):
-                return F
-            shift = float(np.clip((left - right) / 2.0, -CENTRING_MAX, CENTRING_MAX))
-            if abs(shift) < 1e-4:
+            shift = centring_shift(*self.world.side_gaps(tool, F @ held, side, poses, ignore=(body,),
+                                                         reach=CENTRING_REACH))
+            if shift == 0.0:
                 return F
             out = F.copy()
             out[:3, 3] += side * shift

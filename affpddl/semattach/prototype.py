@@ -11,7 +11,10 @@ lines 3-10 rank the targets by the bare gripper's collision-free IK error; lines
 ``l ← l + l_a`` would add the running total again, and line 28 reports l_a); lines 20-27 shrink the width,
 ``w ← w - γ·err`` with err = IK error + the link's collision depth against the scene. The hook's lateral offset
 is not part of Δ (as in the thesis, Δ = (Δl, w, 0)): a pull's link runs straight to the contact, through the
-target (which `exclude` leaves out).
+target (which `exclude` leaves out).  A push's link is centred in the gap it stands in before its width is
+found, as the executor centres a held tool at each engage frame (one rule: `motions.centring_shift` of the
+gaps `world.side_gap` measures): on the line from a can 4 mm off a 0.04 m slot's axis the link passed the slot
+7-9 mm off its middle and allowed 0.019 m, not 0.036 m, so the decision flipped with the start.
 
 Measured consequences (Fetch, torso 0.2, the channel scene of tests/scenes/channel.pddl):
 
@@ -51,7 +54,9 @@ from .gripper import CONTACTS, FLIP, GripperSpec, gripper_spec
 from .kinematics import RobotModel, coal
 from .kinematics.frames import coal_tf, rx, se3, tx
 from .kinematics.ik import ROT_SCALE, Stats, solver
+from .motions import CENTRING_REACH, centring_shift
 from .sidehold import first_free, side_reach
+from .world import side_gap
 
 
 Scene = Sequence[tuple[str, object, np.ndarray]]
@@ -69,6 +74,8 @@ class _LinkScene:
         self.stats = stats
         self.req = coal.DistanceRequest()
         self.res = coal.DistanceResult()
+        self.signed = coal.DistanceRequest()
+        self.signed.enable_signed_distance = True
 
     def depth(self, shape, T: np.ndarray, clearance: float) -> tuple[float, list[tuple[str, float]]]:
         """Sum over the scene of max(0, clearance - signed distance), and the bodies that contribute."""
@@ -86,6 +93,28 @@ class _LinkScene:
                 total += clearance - dist
                 hits.append((name, dist))
         return total, hits
+
+    def side_gaps(self, shape, T: np.ndarray, side: np.ndarray, reach: float) -> tuple[float, float]:
+        """The smallest gaps from the shape at T to the scene on the side of the horizontal unit vector `side`
+        and on the other (inf: none within `reach`; a callable scene tells no sides), by `world.side_gap`'s
+        rule, as `World.side_gaps` measures a held tool's."""
+        gaps = [math.inf, math.inf]
+        if self.fn is not None:
+            return gaps[0], gaps[1]
+        tf = coal_tf(T)
+        for _, s, tfo in self.items:
+            self.stats.distances += 1
+            hit = side_gap(shape, tf, s, tfo, side, reach, self.signed, self.res)
+            if hit is not None:
+                gaps[hit[0]] = min(gaps[hit[0]], hit[1])
+        return gaps[0], gaps[1]
+
+
+def _side_of(T: np.ndarray) -> np.ndarray | None:
+    """The horizontal unit vector to the left of a frame's x (None: x vertical)."""
+    x = np.asarray(T, dtype=float)[:3, 0]
+    n = math.hypot(float(x[0]), float(x[1]))
+    return None if n < 1e-6 else np.array([-x[1] / n, x[0] / n, 0.0])
 
 
 def _link(kind: str, width: float, height: float, length: float, tip_offset: float):
@@ -145,6 +174,9 @@ class Prototype:
     # an end-on hold has a collision-free arm configuration at the hardest target (Δl = needed); False: the arm
     # collides at every Δl tried (a level hand at a table's height), so only a side hold can serve
     end_on_free: bool = True
+    # how far the hardest target was moved along its left (the horizontal perpendicular to its x, m) to centre a
+    # push's link in the gap it stands in; the width, the configurations and the side hold are those found there
+    centred: float = 0.0
 
     @property
     def needed(self) -> float:
@@ -206,6 +238,11 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
        upper arm meets the table for most horizontal reaches). Without it the width loop cannot converge, and
        the result says so.
     4. Lines 20-27: w ← w - γ·(IK error + collision depth of the link) until err ≤ tol, from the gripper's width.
+       Extension, for a push: first the hardest target is moved aside (along the horizontal perpendicular to its
+       x, at most motions.CENTRING_MAX) to centre the link, at the width the scene leaves it there, in the gap
+       it stands in (the obstacles within motions.CENTRING_REACH on either side), as the executor's engage frames
+       centre a held tool; kept when the arm reaches the moved target collision-free (``centred``).  The width
+       loop, the box link's rolls and the side hold (5.) are then those of the moved target.
     5. Extension (`side`): the same length loop and arm clearance for a *side hold* — gripper_link at the
        hardest target shifted back by L along the approach axis, its z (not its x) along that axis, rotation
        about it free — from the end-on lever up: ``side_lever``. The wrist then stands beside the tool instead
@@ -355,6 +392,33 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
                 return max(wa, 0.0), False, hits, f"the added link collides with {what} whatever its width"
         return wa, ok, hits, ""
 
+    # ---- extension: a push's link centred in the gap it stands in, as the executor's engage frames centre a held
+    # tool (motions.Strokes._centring): the hardest target moved aside (at most CENTRING_MAX) by the same rule
+    # (`centring_shift` of the link's side gaps, `world.side_gap`), measured on a link of the width the scene
+    # leaves it where it stands; kept when the arm reaches the moved target collision-free
+    centred = 0.0
+    side_dir = _side_of(tips[kf])
+    if q_free is not None and dl_final > 0 and CONTACTS[contact] > 0 and side_dir is not None:
+        w_here, _, _, _ = width_loop(np.eye(4))
+        shape, M = _link(link, max(w_here, 2e-3), h0, dl_final, t0)
+        gaps = sc.side_gaps(shape, tips[kf] @ tx(-(t0 + dl_final)) @ M, side_dir, CENTRING_REACH)
+        shift = centring_shift(*gaps)
+        if shift != 0.0:
+            kept = tips[kf]
+            tips[kf] = kept.copy()
+            tips[kf][:3, 3] += side_dir * shift
+            q_c, _, _, roll_c = free_at(dl_final, q_free)
+            if q_c is None:
+                tips[kf] = kept
+                reasons.append(f"the link is {abs(shift) * 1000:.1f} mm off the middle of its gap (gaps "
+                               f"{gaps[0]:.3f} and {gaps[1]:.3f} m), but the arm reaches the target moved so only "
+                               f"in collision: kept where it was")
+            else:
+                centred, q_free, roll = shift, q_c, roll_c
+                reasons.append(f"the link centred in its gap (gaps {gaps[0]:.3f} and {gaps[1]:.3f} m, as a held "
+                               f"tool's engage frames are): the hardest target moved {abs(shift) * 1000:.1f} mm "
+                               f"aside")
+
     if q_free is None:
         converged = False
         w, hits = w0, []
@@ -425,4 +489,4 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
                      float(clear), t0, link, float(roll), q_free, tuple(float(e) for e in errors), tuple(reached),
                      spec, True, replace(stats, seconds=time.perf_counter() - t_start),
                      None if side_lever is None else float(side_lever), side_q, float(side_depth), side_pitch,
-                     q_free is not None)
+                     q_free is not None, float(centred))

@@ -299,18 +299,9 @@ class World(Resting):
                 for j, q in enumerate(self._pieces[other]):
                     if _box_gap(pl.aabbs[i], opl.aabbs[j]) > reach:
                         continue
-                    self._dres.clear()
-                    d = float(coal.distance(p.shape, pl.tfs[i], q.shape, opl.tfs[j], req, self._dres))
-                    if d > reach:
-                        continue
-                    v = np.asarray(self._dres.getNearestPoint2()) - np.asarray(self._dres.getNearestPoint1())
-                    if d <= 1e-9 or float(np.linalg.norm(v)) < 1e-9:
-                        v = np.asarray(self._dres.normal, dtype=float)
-                    n = float(np.linalg.norm(v))
-                    c = float(v @ side) / n if n > 1e-12 else 0.0
-                    if abs(c) >= 0.5:
-                        k = 0 if c > 0 else 1
-                        gaps[k] = min(gaps[k], d)
+                    hit = side_gap(p.shape, pl.tfs[i], q.shape, opl.tfs[j], side, reach, req, self._dres)
+                    if hit is not None:
+                        gaps[hit[0]] = min(gaps[hit[0]], hit[1])
         return gaps[0], gaps[1]
 
     # ------------------------------------------------------------------------------------------ sweeps --
@@ -506,3 +497,23 @@ class World(Resting):
                 continue
             out.append(cand)
         return out
+
+
+def side_gap(shape_a, tf_a, shape_b, tf_b, side: np.ndarray, reach: float, req, res) -> tuple[int, float] | None:
+    """On which side of shape a (coal, at transform tf_a) shape b lies, and how far: (0, gap) on the side of
+    the horizontal unit vector `side`, (1, gap) on the other, None when b is farther than `reach` or on neither
+    (the line between the nearest points more than 60° from `side`: ahead, behind, above, below).  The gap is
+    the signed distance (`req` a coal.DistanceRequest with enable_signed_distance; `res` a DistanceResult,
+    cleared here).  The one rule `World.side_gaps` and the tool prototype's link (prototype.py) both use."""
+    res.clear()
+    d = float(coal.distance(shape_a, tf_a, shape_b, tf_b, req, res))
+    if d > reach:
+        return None
+    v = np.asarray(res.getNearestPoint2()) - np.asarray(res.getNearestPoint1())
+    if d <= 1e-9 or float(np.linalg.norm(v)) < 1e-9:
+        v = np.asarray(res.normal, dtype=float)
+    n = float(np.linalg.norm(v))
+    c = float(v @ side) / n if n > 1e-12 else 0.0
+    if abs(c) < 0.5:
+        return None
+    return (0 if c > 0 else 1), d
