@@ -46,9 +46,14 @@ PITCHES = (0.0, math.radians(25.0), math.radians(45.0))  # the end effector leve
 # the hub: the gripper pointing down at one of these world points (m), the first with a collision-free IK
 HUB_TARGETS = ((0.35, -0.35, 1.15), (0.30, 0.0, 1.20), (0.40, 0.35, 1.15))
 HUB_STARTS = 10  # IK starts per hub target
-# the RRT's budget and seed for the move from the hub to a grasp's pre-grasp configuration: the planner's check
-# (graspplan.check_path) and the executor's move (affpddl.sim.taking) are this one call
+# the RRT's budget and seed for the move from the hub to a grasp's pre-grasp configuration and for a stroke's transit
+# to its approach pose: the planner's checks (graspplan.check_path, strokeplan.check_transit) and the executor's
+# moves (affpddl.sim.taking, affpddl.sim.strokes) are this one call
 PATH_LIMITS = {"iterations": 2500, "seed": 0}
+# a stroke's transit to its approach (strokeplan.check_transit): straight segments first (direct, or two through a
+# carrying pose CARRY above the goal), then the RRT with this budget and seed per goal (pre-engage, engage)
+TRANSIT_LIMITS = {"iterations": 300, "seed": 0}
+CARRY = 0.25  # m above a goal's pose: a hub for moves with a large tool in the hand
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -345,6 +350,19 @@ class Collisions:
         objs = self.geom.geometryObjects
         return [(objs[cp.first].name, objs[cp.second].name) for k, cp in enumerate(self.geom.collisionPairs)
                 if self.gdata.collisionResults[k].isCollision()]
+
+
+def blocked_at(robot: RobotModel, start: np.ndarray, goal: np.ndarray, collides, step: float = 0.05) -> list:
+    """The colliding pairs (`collides.pairs`) at the first configuration that collides on the straight joint-space
+    segment from start to goal (q vectors), checked every `step` radians of the joint that moves most: what
+    stands in the way of the direct motion, for a failure's message.  []: nothing does at that spacing."""
+    a, b = robot.to_angles(start), robot.to_angles(goal)
+    n = max(1, int(np.ceil(float(np.max(np.abs(b - a))) / step)))
+    for k in range(n + 1):
+        q = robot.from_angles(a + (b - a) * (k / n))
+        if collides(q):
+            return collides.pairs(q)
+    return []
 
 
 def lever_arms(robot: RobotModel) -> np.ndarray:

@@ -8,6 +8,7 @@ stroke line, the approach and the retreat the executor runs).
     stroke_motion(body, target, state, mode) -> StrokeMotion | None  that stroke's checked motions
     grasp_motion(tool, grasp) -> GraspMotion | None                  taking a tool by a grasp and lifting it
     grasp_path(tool, grasp, state) -> Motion | None                  the path from the hub to its pre-grasp
+    transit(start, goal, state, what, rrt) -> Motion | MotionFailure a stroke's path to its approach
     hub() -> q | None                                                where the arm rests (motions.hub)
 
 C is the contact frame in gripper_link, F the engage frame in the world (the contact on it).  The held tool's
@@ -17,6 +18,7 @@ next.  `Reach` is mixed into GeometricBackend (backend.py), whose robot, world, 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -28,8 +30,8 @@ from .kinematics import pose_matrix
 from .motions import FINGERTIP, PITCHES, Motion, frame_along, hub
 from .graspplan import GraspMotion, check_grasp, check_path
 from .physcheck import PhysicsFailure
-from .strokeplan import (MotionFailure, StrokeMotion, check_engage, check_stroke, checked_in, held_start, horizontal,
-                         other_engages)
+from .strokeplan import (MotionFailure, StrokeMotion, check_engage, check_stroke, check_transit, checked_in, held_start,
+                         horizontal, other_engages)
 
 ALIGNED = math.cos(math.radians(20.0))  # a stroke whose direction is farther than this from the body's way is not tried
 PHYSICS_TRIES = 3  # strokes of one end rolled out by the physics check (when on) before the end is given up
@@ -322,6 +324,22 @@ class Reach:
         self.hold(None, None)
         self.place(state, ignore=(tool,))
         return self._memo[key]
+
+    def transit(self, start: np.ndarray, goal: np.ndarray, state: State, what: str, rrt: bool):
+        """The checked transit of a stroke (strokeplan.check_transit) from `start` to `goal` in `state` (every body
+        in place), the hand holding what it holds now: a Motion or a MotionFailure; the model is left so.
+        Memoised by the configurations, how the tool is held and the other bodies' poses: the executor, in the
+        world the planner predicted, runs the same path."""
+        grasp = self.hand.grasp
+        held = None if grasp is None else np.round(np.asarray(grasp.T_tool_in_gripper, dtype=float), 6).tobytes()
+        poses = self.poses(state)
+        key = ("transit", rrt, np.round(start, 9).tobytes(), np.round(goal, 9).tobytes(), self.hand.tool, held,
+               tuple((b, np.round(T, 6).tobytes()) for b, T in sorted(poses.items()) if not self.is_held(b, state)))
+        self.place(state)
+        if key not in self._memo:
+            self._memo[key] = check_transit(self.robot, start, goal, what, rrt)
+        out = self._memo[key]
+        return dataclasses.replace(out, what=what) if isinstance(out, MotionFailure) else out
 
     def _failure_key(self, tool: str, grasp) -> tuple:
         return ("grasp-motion", tool, np.round(grasp.pick, 6).tobytes(),

@@ -39,7 +39,7 @@ import numpy as np
 
 from .cartesian import Line, LineFailure, cartesian_line
 from .contract import PUSH
-from .motions import ENGAGE_GAP, Collisions
+from .motions import CARRY, ENGAGE_GAP, TRANSIT_LIMITS, Collisions, Motion, blocked_at, plan
 
 STROKE_WAYPOINTS = 25  # waypoints of every Cartesian line of a stroke (approach, stroke, retreat)
 OVERSHOOT = 0.01  # m pushed beyond a region's centre along the stroke
@@ -52,6 +52,7 @@ STROKES = 300  # engage frames tried beyond the checked ends' strokes when those
 YAWS = tuple(math.radians(a) for a in (20.0, -20.0, 35.0, -35.0))  # turns of an engage frame tried after it
 
 ENGAGE, STROKE, APPROACH, RETREAT_MOTION = "engage", "stroke", "approach", "retreat"
+TRANSIT = "transit to the approach pose"
 UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -100,6 +101,7 @@ class StrokeMotion:
     d: np.ndarray
     poses: dict = field(default_factory=dict, repr=False)
     held: np.ndarray | None = field(default=None, repr=False)  # the held tool in gripper_link (None: bare hand)
+    transit: Motion | None = field(default=None, repr=False)  # from the stroke's start (`transit_start`) to pre
 
     def offsets(self) -> list[np.ndarray]:
         return approach_offsets(self.F, self.d, self.mode)
@@ -156,14 +158,14 @@ def approach_candidates(robot, G: np.ndarray, q: np.ndarray, offsets, collides):
 SAME_BRANCH = 0.01  # rad: an approach line ending this close (every joint) to the engage configuration ends in it
 
 
-def engage_approach(backend, state, body: str, G: np.ndarray, q: np.ndarray, line: Line, offsets, collides,
-                    stroke_from):
-    """(pre, approach, q, line): the first approach candidate (`approach_candidates`, the body in place) whose
+def engage_approaches(backend, state, body: str, G: np.ndarray, q: np.ndarray, line: Line, offsets, collides,
+                      stroke_from):
+    """(pre, approach, q, line) of each approach candidate in turn (`approach_candidates`, the body in place) whose
     line into G ends in the engage configuration q (within SAME_BRANCH), or ends in another IK branch at G from
     which the stroke line `stroke_from(angles)` (the body out of the way) passes: then the engage is that
     configuration and the stroke that line, so that the stroke begins where the approach ends (the executor
-    runs them back to back: a joint-space jump between them would be unchecked).  None, None, q, line: no such
-    candidate (the executor's joint-space path goes into q itself)."""
+    runs them back to back: a joint-space jump between them would be unchecked); last (None, None, q, line): no
+    approach line (the joint-space transit goes into q itself).  The model is left with the body in place."""
     robot = backend.robot
     start = robot.to_angles(q)
     backend.place(state)
@@ -171,13 +173,40 @@ def engage_approach(backend, state, body: str, G: np.ndarray, q: np.ndarray, lin
         arrived = np.asarray(approach.angles[-1], dtype=float)
         gap = (arrived - start + math.pi) % (2 * math.pi) - math.pi
         if float(np.max(np.abs(gap))) <= SAME_BRANCH:
-            return q_pre, approach, q, line
+            yield q_pre, approach, q, line
+            continue
         backend.place(state, ignore=(body,))
         rebased = stroke_from(arrived)
         backend.place(state)
         if rebased.ok:
-            return q_pre, approach, robot.from_angles(arrived), rebased
-    return None, None, q, line
+            yield q_pre, approach, robot.from_angles(arrived), rebased
+    yield None, None, q, line
+
+
+TRANSIT_TRIES = 1  # approaches given to the RRT when none is joined by straight segments (farthest off G first)
+
+
+def transit_and_approach(backend, state, origin, G: np.ndarray, options, what: str):
+    """(transit, (pre, approach, q, line)): the first of `options` (`engage_approaches`) the arm reaches from
+    `origin` by straight segments (`Reach.transit`, check_transit), else by the RRT, tried for at most
+    TRANSIT_TRIES of them, the pre-engage poses farthest off G first (in freer space the RRT joins them more
+    easily): the executor's order.  The MotionFailure of the last tried when none is reached."""
+    tried, failure = [], None
+    for option in options:
+        goal = option[2] if option[0] is None else option[0]
+        found = backend.transit(origin, goal, state, what, rrt=False)
+        if not isinstance(found, MotionFailure):
+            return found, option
+        tried.append((option, goal))
+        failure = found
+    robot = backend.robot
+    far = sorted(tried, key=lambda t: -float(np.linalg.norm(robot.fk(t[1])[:3, 3] - G[:3, 3])))
+    for option, goal in far[:TRANSIT_TRIES]:
+        found = backend.transit(origin, goal, state, what, rrt=True)
+        if not isinstance(found, MotionFailure):
+            return found, option
+        failure = found
+    return failure, None
 
 
 def retreat_line(robot, q_end: np.ndarray, d: np.ndarray, mode: str) -> Line | None:
@@ -251,6 +280,60 @@ def held_start(backend):
     return getattr(grasp, "q", None)
 
 
+def transit_start(backend):
+    """Where the arm is when a stroke's transit to its approach pose begins, in the planner's checks and in the
+    executor alike (which goes back there first when it stands elsewhere): with a held tool the end of the lift
+    after its grasp (`held_start`), with the bare hand the hub (motions.hub, where the arm rests).  None: neither."""
+    if backend.hand.grasp is not None:
+        return held_start(backend)
+    return backend.hub()
+
+
+def _above(robot, q: np.ndarray, height: float | None = None) -> np.ndarray | None:
+    """A collision-free configuration (IK seeded by q) with the gripper as at q but CARRY higher (or at `height`)."""
+    pose = robot.fk(q)
+    pose[2, 3] = pose[2, 3] + CARRY if height is None else max(float(height), float(pose[2, 3]))
+    res = robot.ik(pose, q, collision_free=True)
+    return res.q if res.success else None
+
+
+def _through(robot, qs) -> Motion | None:
+    """Straight joint-space segments through the configurations qs in turn (None: one is missing or blocked)."""
+    motion = None
+    for a, b in zip(qs, qs[1:]):
+        step = None if a is None or b is None else plan(robot, a, b, iterations=0)
+        if step is None:
+            return None
+        motion = step if motion is None else motion.then(step)
+    return motion
+
+
+def check_transit(robot, start: np.ndarray, goal: np.ndarray, what: str, rrt: bool) -> Motion | MotionFailure:
+    """The joint-space path from a stroke's start (`transit_start`) to `goal` (a pre-engage configuration, or the
+    engage itself) as the executor moves, in the robot model as placed, the hand holding what it holds (a held tool
+    also kept off the robot's own links): unless `rrt`, a straight segment, or two through a carrying pose CARRY
+    above the goal (IK seeded by it), or three with the start first raised to that height; with `rrt`, RRT-Connect (motions.plan, TRANSIT_LIMITS: seeded, the same path
+    each time).  A MotionFailure(TRANSIT) names the colliding pairs of the configuration that collides, or of the
+    first one the straight path meets."""
+    collides = Collisions(robot, start)
+    for q, which in ((start, "start"), (goal, "approach")):
+        if collides(q):
+            pairs = ", ".join(f"{a}–{b}" for a, b in collides.pairs(q)[:3])
+            return MotionFailure(TRANSIT, what, f"the {which} configuration collides ({pairs})")
+    if rrt:
+        motion = plan(robot, start, goal, **TRANSIT_LIMITS)
+    else:
+        motion = plan(robot, start, goal, iterations=0) or _through(robot, [start, _above(robot, goal), goal]) or \
+            _through(robot, [start, _above(robot, start, robot.fk(goal)[2, 3] + CARRY), _above(robot, goal), goal])
+    if motion is not None:
+        return motion
+    pairs = ", ".join(f"{a}–{b}" for a, b in blocked_at(robot, start, goal, collides)[:3]) or "nothing"
+    how = f"in {TRANSIT_LIMITS['iterations']} RRT-Connect iterations" if rrt else \
+        f"as straight segments (direct, or through a pose {CARRY} m above)"
+    return MotionFailure(TRANSIT, what, f"no collision-free path from the stroke's start found {how}; the "
+                                        f"straight path meets {pairs}")
+
+
 def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F, d, *, start_q=None,
                  starts: int | None = None):
     """The stroke engaging the body with contact C on frame F (the body where `state` has it) and moving along
@@ -261,6 +344,7 @@ def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F
     start = backend.pose_of(body, state)[:3, 3]
     goal = backend.target_pose(body, target, state)[:3, 3]
     G = F @ np.linalg.inv(C)
+    origin = transit_start(backend) if start_q is None else start_q  # before placing: the hub places its own scene
     backend.place(state)
     if starts is not None:
         res = robot.ik(G, q_seed, collision_free=True, starts=starts)
@@ -272,9 +356,7 @@ def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F
         return MotionFailure(ENGAGE, what, f"no collision-free configuration at the engage pose ({res.reason}, "
                                            f"error {res.error:.4f} m)")
     q = res.q
-    if start_q is None:
-        start_q = held_start(backend) if backend.hand.grasp is not None else None
-        start_q = q if start_q is None else start_q
+    start_q = q if origin is None else origin
     collides = Collisions(robot, start_q)  # the body in place
     if collides(q):
         return MotionFailure(ENGAGE, what, f"the engage configuration collides: {collides.pairs(q)[:3]}")
@@ -283,14 +365,23 @@ def check_engage(backend, body: str, target: str, state, mode: str, q_seed, C, F
     line = stroke_line(robot, q, ends, Collisions(robot, start_q))
     if not line.ok:
         return MotionFailure(STROKE, what, str(line.failure), line.failure)
-    pre, approach, q, line = engage_approach(backend, state, body, G, q, line, approach_offsets(F, d, mode),
-                                             collides, lambda a: stroke_line(robot, a, ends, Collisions(robot, start_q)))
+    options = engage_approaches(backend, state, body, G, q, line, approach_offsets(F, d, mode), collides,
+                                lambda a: stroke_line(robot, a, ends, Collisions(robot, start_q)))
+    transit = None
+    if origin is None:  # no start to check a transit from: the first approach
+        pre, approach, q, line = next(options)
+    else:  # the arm's way from the stroke's start to an approach, else to the engage itself
+        transit, option = transit_and_approach(backend, state, origin, G, options, what)
+        if option is None:
+            return transit
+        pre, approach, q, line = option
     q_end = robot.from_angles(line.angles[-1])
     retreat = retreat_line(robot, q_end, d, mode)
     poses = {b: backend.pose_of(b, state).copy() for b in backend.world.bodies if not backend.is_held(b, state)}
     grasp = backend.hand.grasp
     held = None if grasp is None else np.asarray(grasp.T_tool_in_gripper, dtype=float).copy()
-    return StrokeMotion(body, target, mode, q, C, F, G, pre, approach, line, line.end_pose, retreat, d, poses, held)
+    return StrokeMotion(body, target, mode, q, C, F, G, pre, approach, line, line.end_pose, retreat, d, poses, held,
+                        transit)
 
 
 SAME_POSITION = 0.002  # m: a body observed this close to where a stroke was checked is where it was checked

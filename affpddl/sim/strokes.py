@@ -23,11 +23,12 @@ import math
 import numpy as np
 
 from affpddl.model.state import State
-from affpddl.semattach.motions import Collisions
+from affpddl.semattach.motions import Collisions, execute
 from affpddl.semattach.reach import ALIGNED
 from affpddl.semattach.contract import PUSH
-from affpddl.semattach.strokeplan import (RETREAT, STROKE_WAYPOINTS, StrokeMotion, approach_offsets, other_engages,
-                                          stroke_ends, stroke_line)
+from affpddl.semattach.strokeplan import (RETREAT, STROKE_WAYPOINTS, TRANSIT, StrokeMotion, approach_offsets,
+                                          other_engages, stroke_ends, stroke_line)
+from affpddl.sim.taking import AT_START
 
 STROKE_TRIES = 2  # strokes of one push or pull action, each from where the last left the body
 
@@ -108,13 +109,17 @@ class Stroking:
         where the arm is when it stopped elsewhere).  None: its approach cannot be reached from here (nothing
         moved; the executor tries its other strokes); else whether it was carried out.  Every line run is recorded
         in `ran` as (motion, model angles)."""
-        candidates = [] if motion.pre is None else \
-            [(motion.pre, self.robot.fk(motion.pre), self.sim.to_sim_angles(self.robot, motion.approach.angles))]
-        candidates.append((motion.q_engage, motion.G, None))
-        if not self._approach_through(candidates, motion.G, state):
-            if str(self.sim.last_failure).startswith("no collision-free"):
-                return None
+        arrived = self._run_transit(motion, state)
+        if arrived is False:
             return False
+        if arrived is None:  # no way back to the transit's start from here: an approach planned from here
+            candidates = [] if motion.pre is None else \
+                [(motion.pre, self.robot.fk(motion.pre), self.sim.to_sim_angles(self.robot, motion.approach.angles))]
+            candidates.append((motion.q_engage, motion.G, None))
+            if not self._approach_through(candidates, motion.G, state):
+                if str(self.sim.last_failure).startswith("no collision-free"):
+                    return None
+                return False
         if motion.approach is not None:
             self.ran.append(("approach", motion.approach.angles))
         self.backend.place(state, ignore=(motion.body,))  # the body moves ahead of the contact
@@ -137,6 +142,29 @@ class Stroking:
             self._retreat(motion.d, motion.mode)
         self.sim.settle(0.5)
         return True
+
+    def _run_transit(self, motion: StrokeMotion, state: State) -> bool | None:
+        """The stroke's checked transit (`StrokeMotion.transit`, strokeplan.check_transit) to its first configuration
+        and, with a pre-engage, its approach line into the engage: from the transit's start (where the arm is after
+        the grasp's lift, or the hub), first back there along a collision-free path when the arm stands elsewhere
+        (after another stroke).  None: no transit, or no way back to its start (nothing moved); else whether the
+        arm got to the engage.  The transit run is recorded in `ran` as (TRANSIT, model angles)."""
+        path = motion.transit
+        if path is None:
+            return None
+        self.backend.place(state)
+        if float(np.max(np.abs(self.q_now_angles() - self.robot.to_angles(path.start)))) > AT_START:
+            back = self._path_from_here(path.start)
+            if back is None:
+                return None
+            path = back.then(path)
+        self.ran.append((TRANSIT, [self.robot.to_angles(q) for q in path.path]))
+        if not execute(path, self.sim, self.angles):
+            return False
+        if motion.approach is None:
+            return True
+        return self._glide(self.sim.to_sim_angles(self.robot, motion.approach.angles),
+                           float(np.linalg.norm(motion.G[:3, 3] - self.robot.fk(motion.pre)[:3, 3])))
 
     def _retreat(self, d: np.ndarray, mode: str) -> bool:
         """Take the contact off the body after a stroke: a push backs off along the stroke; a hook (behind

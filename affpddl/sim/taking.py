@@ -22,11 +22,10 @@ import numpy as np
 from affpddl.model.state import State
 from affpddl.semattach.contract import GRASP
 from affpddl.semattach.hand import HeldTool
-from affpddl.semattach.motions import PATH_LIMITS, Collisions, Motion, execute, plan
+from affpddl.semattach.motions import CARRY, PATH_LIMITS, Collisions, Motion, execute, plan
 from affpddl.semattach.graspplan import LIFT, PRE_GRASP_PATH
 from affpddl.semattach.strokeplan import APPROACHES, RETREAT
 
-CARRY = 0.25  # m above an approach pose: a hub for moves with a large tool in the hand
 RRT_TRIES = 3  # approach candidates given to the RRT when none is joined by straight segments
 RRT_ITERATIONS = 300  # per approach candidate (a feasible one is found in a few dozen)
 APPROACH_SPEED = 0.08  # m/s of the gripper on an approach line
