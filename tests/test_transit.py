@@ -75,7 +75,8 @@ def test_the_executor_runs_the_transit_the_planner_checked(screwdriver):
     assert result.success, result.reason
     ran = [angles for kind, angles in executor.ran if kind == TRANSIT]
     assert len(ran) == 1, "the executor ran no checked transit (or more than one)"
-    planned = [m.transit for m in backend.checked_strokes if m.transit is not None and len(m.transit.path) == len(ran[0])]
+    planned = [m.transit for m in backend.checked_strokes
+               if m.transit is not None and len(m.transit.path) == len(ran[0])]
     assert any(np.allclose(np.asarray([backend.robot.to_angles(q) for q in t.path]), np.asarray(ran[0]), atol=1e-9)
                for t in planned), "the executed transit is not one the planner checked"
     # it began where the grasp's lift ended, as the planner predicted (the arm within AT_START of it)
@@ -96,7 +97,8 @@ def test_a_stroke_whose_transit_is_blocked_is_rejected_naming_that_motion(screwd
     # the planner's state once the tool is held (the plan's augment applied), where its checks saw the stroke
     name, args = next((name, args) for name, args in plan.result.plan if name == "augment")
     action = next(a for a in task.domain.actions if a.name == name)
-    state = Expander(task.domain, task.problem, backend).apply(Act(action, args, 0), State(frozenset(task.problem.init)))
+    state = Expander(task.domain, task.problem, backend).apply(Act(action, args, 0),
+                                                               State(frozenset(task.problem.init)))
     assert backend.held_tool(backend.robot_name, state) == tool
     held = backend.tool_in_hand(tool, state)
     grasp = next(g for gs in held.candidates.values() for g in gs

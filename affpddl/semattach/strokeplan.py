@@ -20,10 +20,17 @@ F1 with the body arrived at the target).  The stroke begins the same way (pitch,
   place, that ends in the engage configuration, or in another IK branch at G from which the stroke line passes
   (then the engage is that branch: the stroke begins where the approach ends); none: the joint-space path goes
   into the engage configuration itself (as the executor then does);
+- transit: the joint-space path from where the arm is when the stroke begins (`transit_start`: the end of the
+  grasp's lift with a tool held, the hub with the bare hand) to the first approach candidate it reaches, else to
+  the engage configuration itself, in the model with the tool held and the body in place (`check_transit`:
+  straight segments, through a carrying pose CARRY above, then the seeded RRT, TRANSIT_LIMITS, for at most
+  TRANSIT_TRIES candidates, the farthest off G first); none: the stroke fails as TRANSIT, naming the pairs its
+  straight path meets (the executor, in the world the planner predicted, runs this path: affpddl.sim.strokes);
 - retreat: the contact taken off the body from the stroke's end (a push backs off, a hook is lifted or moved back
   off the body's far side), RETREAT or 0.6, 0.3 of it, unchecked for collisions (the executor's retreat).
 
-A failure names the motion (ENGAGE, STROKE; the approach and the retreat have fall-backs and never fail alone), the
+A failure names the motion (ENGAGE, STROKE, TRANSIT; the approach and the retreat have fall-backs and never fail
+alone), the
 waypoint and what it met (the colliding pair, the IK error).  Configurations are robot-model q vectors; `angles`
 the arm's joint values in the model's order.  The executor runs a StrokeMotion's waypoints as they are
 (affpddl.sim.strokes).
@@ -84,7 +91,8 @@ class StrokeMotion:
     frame F (gripper at G), the approach (`pre`: the pre-engage configuration, `approach` the line from it into G;
     both None: straight into q_engage), the `stroke` line into the end pose `end`, the `retreat` line from there
     (None: none found), the horizontal direction `d`, the bodies' poses (`poses`, the held ones' as the state
-    has them) it was checked in, and how the tool was held (`held`: T_tool_in_gripper, None: the bare hand)."""
+    has them) it was checked in, how the tool was held (`held`: T_tool_in_gripper, None: the bare hand), and the
+    `transit` into its first configuration (`pre`, else `q_engage`) from `transit_start` (None: no start)."""
 
     body: str
     target: str
@@ -232,8 +240,8 @@ def horizontal(F: np.ndarray) -> np.ndarray:
 def check_stroke(backend, body: str, target: str, state, mode: str, end, *, start_q=None):
     """The stroke of `body` to `target` in `state` that ends as `end` (q1, C, F1) does: a StrokeMotion, or the
     MotionFailure of its first infeasible motion (module docstring).  `start_q`: the arm's configuration the
-    motions start from (the tool-against-robot pairs checked are those apart there); None: the held tool's
-    (`held_start`), the engage's for the bare hand."""
+    motions start from (the transit's start; the tool-against-robot pairs checked are those apart there); None:
+    `transit_start`."""
     q1, C, F1 = end
     start = backend.pose_of(body, state)[:3, 3]
     goal = backend.target_pose(body, target, state)[:3, 3]
@@ -312,9 +320,9 @@ def check_transit(robot, start: np.ndarray, goal: np.ndarray, what: str, rrt: bo
     """The joint-space path from a stroke's start (`transit_start`) to `goal` (a pre-engage configuration, or the
     engage itself) as the executor moves, in the robot model as placed, the hand holding what it holds (a held tool
     also kept off the robot's own links): unless `rrt`, a straight segment, or two through a carrying pose CARRY
-    above the goal (IK seeded by it), or three with the start first raised to that height; with `rrt`, RRT-Connect (motions.plan, TRANSIT_LIMITS: seeded, the same path
-    each time).  A MotionFailure(TRANSIT) names the colliding pairs of the configuration that collides, or of the
-    first one the straight path meets."""
+    above the goal (IK seeded by it), or three with the start first raised to that height; with `rrt`,
+    RRT-Connect (motions.plan, TRANSIT_LIMITS: seeded, the same path each time).  A MotionFailure(TRANSIT) names
+    the colliding pairs of the configuration that collides, or of the first one the straight path meets."""
     collides = Collisions(robot, start)
     for q, which in ((start, "start"), (goal, "approach")):
         if collides(q):

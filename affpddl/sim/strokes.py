@@ -3,8 +3,9 @@
 A stroke engages the body with the end effector's contact and moves the contact along the motion until the body
 is at the target.  First the stroke the planner checked (`GeometricBackend.stroke_motion`, affpddl.semattach.
 strokeplan: the same waypoints when the observed world is the one it was checked in, else the same function's
-answer for the observed world): its approach, its stroke line and its retreat, run as they are (each recorded in
-the executor's `ran`).  When that stroke cannot be approached from where the arm is, the strokes tried, in order:
+answer for the observed world): its transit from where the stroke begins (strokeplan.transit_start: the end of the
+grasp's lift, or the hub; the arm first goes back there when it stands elsewhere), its approach, its stroke line
+and its retreat, run as they are (each recorded in the executor's `ran`).  When that stroke cannot be approached from where the arm is, the strokes tried, in order:
 the one the planner checked (its end, begun where the body is now), the engage it checked, the end effector's
 other engage frames on the body for the same motion (strokeplan.other_engages: turned about the vertical by YAWS,
 the shaft swung aside, up to STROKES); each must be collision-free in the model with a held tool also clear of the
