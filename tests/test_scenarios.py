@@ -43,9 +43,10 @@ PLANNED = {
 
 # Bodies a perturbed start keeps where the scene has them.  The push scenes kept their can: moved 1 mm across
 # the channel it left no plan (test_a_push_survives_the_can_moved_1mm_across_the_channel, fixed: the push
-# centres the held tool in the slot).  Known defect left: push-book with the can perturbed (seed 1) now plans,
-# but the executor finds no collision-free joint-space path to the stroke's approach pose (a transit motion
-# the planner does not check), so push-book still keeps its can.
+# centres the held tool in the slot).  Known defect left: push-book with the can perturbed (seed 1) has no
+# stroke whose transit to its approach pose passes (strokeplan.check_transit: the book, held end-on, must be
+# threaded into the 0.05 m slot at every pre-engage pose, and neither straight segments nor the seeded RRT find
+# that: "the straight path meets held#0–board-right#0"), so it plans no push, and push-book still keeps its can.
 KEPT = {"push-book": ("can",)}
 
 

@@ -50,8 +50,9 @@ def test_a_transit_is_seeded_and_one_into_a_block_is_refused_naming_it(fetch):
     assert str(failure).startswith("the transit to the approach pose of the push of can to region failed")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture()
 def screwdriver():
+    """push-screwdriver planned (each test its own: the executor leaves its backend holding what it took)."""
     task = affpddl.load(DOMAIN, ROOT / "problems" / "push-screwdriver.pddl")
     plan = affpddl.plan(task)
     assert plan.result.found, plan.result.reason
