@@ -1,4 +1,5 @@
-"""Where the IPC benchmark corpus is (read in place, never copied), and its files; where the analysis cache is.
+"""Where the IPC benchmark corpus is (read in place, never copied), and its files; where the analysis cache is; the
+Fetch-beside-a-table fixture of the motion-model tests (`fetch`).
 
 A test that takes an `ipc_domain` argument runs once per corpus domain and is
 skipped when the corpus is absent.
@@ -75,3 +76,15 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
         else:
             skip = pytest.mark.skip(reason=f"IPC corpus not found at {ipc_dir()} (set AFFPDDL_IPC)")
             metafunc.parametrize("ipc_domain", [pytest.param(None, marks=skip)], ids=["no-corpus"])
+
+
+@pytest.fixture()
+def fetch():
+    """The Fetch robot model (torso at 0.2 m) beside a 1.2 m table, keeping the reach checks' 8 mm margin: the
+    scene of the motion-model tests that plan paths without a problem file."""
+    from affpddl.semattach.kinematics import RobotModel, pose_matrix
+
+    robot = RobotModel.fetch(torso=0.2)
+    robot.add_box("table", (1.2, 1.2, 0.75), pose_matrix((1.0, 0.0, 0.375)))
+    robot.set_margin(0.008)
+    return robot

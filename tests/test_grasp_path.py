@@ -20,7 +20,7 @@ import affpddl
 from affpddl.evaluate.grid import load_grid
 from affpddl.model.state import State
 from affpddl.semattach.graspplan import PRE_GRASP_PATH, check_path
-from affpddl.semattach.kinematics import RobotModel, pose_matrix
+from affpddl.semattach.kinematics import pose_matrix
 from affpddl.semattach.motions import frame_along, hub
 from affpddl.semattach.strokeplan import MotionFailure
 
@@ -89,13 +89,6 @@ def test_a_tool_on_a_stand_taken_from_the_side_runs_the_checked_path(tmp_path, c
     assert np.allclose(ran[0][0], backend.robot.to_angles(backend.hub()), atol=1e-9)
     assert result.success, result.reason
 
-
-@pytest.fixture()
-def fetch():
-    robot = RobotModel.fetch(torso=0.2)
-    robot.add_box("table", (1.2, 1.2, 0.75), pose_matrix((1.0, 0.0, 0.375)))
-    robot.set_margin(0.008)
-    return robot
 
 
 @dataclasses.dataclass(frozen=True)

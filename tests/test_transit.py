@@ -14,20 +14,13 @@ import pytest
 import affpddl
 from affpddl.model.state import State
 from affpddl.planner.expansion import Act, Expander
-from affpddl.semattach.kinematics import RobotModel, pose_matrix
+from affpddl.semattach.kinematics import pose_matrix
 from affpddl.semattach.motions import frame_along, hub
 from affpddl.semattach.strokeplan import TRANSIT, MotionFailure, check_engage, check_transit, transit_start
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"
 
-
-@pytest.fixture()
-def fetch():
-    robot = RobotModel.fetch(torso=0.2)
-    robot.add_box("table", (1.2, 1.2, 0.75), pose_matrix((1.0, 0.0, 0.375)))
-    robot.set_margin(0.008)
-    return robot
 
 
 def test_a_transit_is_seeded_and_one_into_a_block_is_refused_naming_it(fetch):
