@@ -130,14 +130,15 @@ def search(task: Task, *, timeout: float | None = None, max_expansions: int | No
     for no plan (explain wants the trace).  `on_backend(backend)` is called once the geometry is built;
     `alternatives`: at most this many verified actions per condition in the tree (default
     `expansion.DEFAULT_ALTERNATIVES`; 1: no alternatives); `physics_check`: every stroke confirmed in PyBullet
-    first (`--physics-check`, affpddl.semattach.physcheck)."""
+    first (`--physics-check`, affpddl.sim.physcheck)."""
     from affpddl.planner.expansion import DEFAULT_ALTERNATIVES, Expander
     from affpddl.semattach.interface import backend_for
+    from affpddl.sim.physcheck import factory
 
     stats = {"parse_seconds": task.parse_seconds}
     start = time.perf_counter()
     backend = backend_for(task.domain, task.problem, task.domain_file, task.problem_file, allow_code,
-                          ignore_collisions=ignore_collisions, physics_check=physics_check)
+                          ignore_collisions=ignore_collisions, physics=factory(physics_check))
     stats["geometry_seconds"] = time.perf_counter() - start
     if on_backend is not None:
         on_backend(backend)

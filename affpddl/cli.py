@@ -413,9 +413,10 @@ def _semantic(task: Task, domain_file: str, problem_file: str, allow_code: bool,
         t0 = time.perf_counter()
         from affpddl.planner.expansion import Expander
         from affpddl.semattach.interface import backend_for
+        from affpddl.sim.physcheck import factory
 
         backend = backend_for(task.domain, task.problem, domain_file, problem_file, allow_code,
-                              ignore_collisions=ignore_collisions, physics_check=physics_check)
+                              ignore_collisions=ignore_collisions, physics=factory(physics_check))
         built.append(backend)
         world = getattr(getattr(backend, "builtin", None), "world", None)
         _progress[0].done()

@@ -1,4 +1,4 @@
-"""The physics check (`--physics-check`, affpddl.semattach.physcheck): off by default, it confirms a thesis
+"""The physics check (`--physics-check`, affpddl.sim.physcheck): off by default, it confirms a thesis
 scenario's stroke without changing its tree, and rejects a stroke that geometry allows but physics defeats, naming
 what stopped it in `explain`.
 
@@ -21,7 +21,7 @@ import affpddl
 from affpddl.cli import main
 from affpddl.evaluate.runner import prepare
 from affpddl.semattach.interface import backend_for
-from affpddl.semattach.physcheck import PhysicsCheck, PhysicsFailure, _miss
+from affpddl.sim.physcheck import PhysicsCheck, PhysicsFailure, _miss
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = ROOT / "domains" / "tooluse.pddl"
@@ -55,7 +55,7 @@ def test_off_by_default():
     task = affpddl.load(DOMAIN, PROBLEMS / "push-screwdriver.pddl")
     backend = backend_for(task.domain, task.problem, DOMAIN, PROBLEMS / "push-screwdriver.pddl", False)
     assert backend.builtin.physics is None
-    on = backend_for(task.domain, task.problem, DOMAIN, PROBLEMS / "push-screwdriver.pddl", False, physics_check=True)
+    on = backend_for(task.domain, task.problem, DOMAIN, PROBLEMS / "push-screwdriver.pddl", False, physics=PhysicsCheck)
     assert isinstance(on.builtin.physics, PhysicsCheck)
 
 

@@ -81,7 +81,10 @@ def plan(domain_file: str, problem_file: str, *, timeout: float | None, backend_
     task = load(domain_file, problem_file)
     t1 = time.perf_counter()
     if backend_class is None:
-        backend = backend_for(task.domain, task.problem, domain_file, problem_file, False, physics_check=physics_check)
+        from affpddl.sim.physcheck import factory
+
+        backend = backend_for(task.domain, task.problem, domain_file, problem_file, False,
+                              physics=factory(physics_check))
     else:
         focus = tuple(dict.fromkeys(a for atom in m.atoms_of(task.problem.goal) for a in atom.args))
         geometric = backend_class(task.problem.scene, Path(problem_file).resolve().parent, focus=focus)

@@ -49,7 +49,7 @@ class TrialSpec:
     forced: bool
     meta: tuple[tuple[str, object], ...] = ()  # copied into the record (template, family, parameters, hashes)
     cache_dir: str | None = None  # where the workers share the tools' shape analyses (OUT/cache)
-    physics_check: bool = False  # plan with --physics-check (affpddl.semattach.physcheck); forced runs never
+    physics_check: bool = False  # plan with --physics-check (affpddl.sim.physcheck); forced runs never
 
 
 def _reset_peak() -> None:

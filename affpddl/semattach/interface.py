@@ -96,13 +96,14 @@ class CompositeBackend:
 
 
 def backend_for(domain: m.Domain, problem: m.Problem, domain_file: str | Path, problem_file: str | Path,
-                allow_code: bool, *, ignore_collisions: bool = False, physics_check: bool = False) -> Backend:
+                allow_code: bool, *, ignore_collisions: bool = False, physics=None) -> Backend:
     """The backend a task needs: its Python evaluators (only with `allow_code`) and, when it binds a
     built-in evaluator, the geometric backend over the problem's scene (meshes relative to the problem).
     `ignore_collisions` (a diagnostic, `affpddl simulate --ignore-collisions`): a held tool has no collision
-    geometry in the backend's model (`Hand(..., collisions=False)`, affpddl.semattach.hand).  `physics_check`
-    (`--physics-check`): every stroke the reach checks keep is first confirmed in PyBullet (affpddl.semattach.
-    physcheck)."""
+    geometry in the backend's model (`Hand(..., collisions=False)`, affpddl.semattach.hand).  `physics`
+    (`--physics-check`): a factory (scene, base folder) -> checker whose `check(backend, stroke, state)` must
+    confirm every stroke the reach checks keep (affpddl.sim.physcheck.PhysicsCheck, passed in by the commands:
+    the geometry layer does not import the simulator); None: off."""
     python = python_backend(domain, domain_file, allow_code)
     builtin = [a for a in domain.attachments.values() if not a.is_python]
     if not builtin:
@@ -121,13 +122,8 @@ def backend_for(domain: m.Domain, problem: m.Problem, domain_file: str | Path, p
     try:
         focus = tuple(dict.fromkeys(a for atom in m.atoms_of(problem.goal) for a in atom.args))
         base = Path(problem_file).resolve().parent
-        physics = None
-        if physics_check:
-            from affpddl.semattach.physcheck import PhysicsCheck
-
-            physics = PhysicsCheck(scene, base)
         geometric = GeometricBackend(scene, base, focus=focus, tool_collisions=not ignore_collisions,
-                                     physics=physics)
+                                     physics=None if physics is None else physics(scene, base))
     except GeometryError as exc:
         raise DiagnosticError([Diagnostic(Severity.ERROR, exc.span or problem.span, exc.message)]) from None
     return CompositeBackend(python, geometric)

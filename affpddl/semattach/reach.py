@@ -29,9 +29,8 @@ from .contract import GRASP, POSE, PUSH
 from .kinematics import pose_matrix
 from .motions import FINGERTIP, PITCHES, Motion, frame_along, hub
 from .graspplan import GraspMotion, check_grasp, check_path
-from .physcheck import PhysicsFailure
-from .strokeplan import (MotionFailure, StrokeMotion, check_engage, check_stroke, check_transit, checked_in, held_start,
-                         horizontal, other_engages)
+from .strokeplan import (MotionFailure, PhysicsFailure, StrokeMotion, check_engage, check_stroke, check_transit,
+                         checked_in, held_start, horizontal, other_engages)
 
 ALIGNED = math.cos(math.radians(20.0))  # a stroke whose direction is farther than this from the body's way is not tried
 PHYSICS_TRIES = 3  # strokes of one end rolled out by the physics check (when on) before the end is given up

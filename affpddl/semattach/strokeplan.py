@@ -85,6 +85,19 @@ class MotionFailure:
         return out
 
 
+PHYSICS = "physics"  # the motion a physics rejection names (affpddl.sim.physcheck, --physics-check)
+
+
+class PhysicsFailure(MotionFailure):
+    """A stroke physics defeated: `detail` says what happened (MotionFailure's fields; `motion` is "physics")."""
+
+    def __str__(self) -> str:
+        return f"physics: {self.detail} ({self.what})"
+
+    def as_dict(self) -> dict:
+        return {"motion": PHYSICS, "of": self.what, "detail": self.detail, "check": "physics"}
+
+
 @dataclass(frozen=True)
 class StrokeMotion:
     """A checked stroke (module docstring): the engage configuration `q_engage` with the contact C on the engage
@@ -402,12 +415,12 @@ def checked_in(motion: StrokeMotion, poses: dict, held) -> bool:
     bare hand)."""
     if set(motion.poses) != set(poses) or (motion.held is None) != (held is None):
         return False
-    if held is not None and not _near(motion.held, np.asarray(held, dtype=float)):
+    if held is not None and not near(motion.held, np.asarray(held, dtype=float)):
         return False
-    return all(_near(T, poses[b]) for b, T in motion.poses.items())
+    return all(near(T, poses[b]) for b, T in motion.poses.items())
 
 
-def _near(T: np.ndarray, U: np.ndarray) -> bool:
+def near(T: np.ndarray, U: np.ndarray) -> bool:
     """Two poses within SAME_POSITION and SAME_ANGLE of each other."""
     c = (np.trace(T[:3, :3].T @ U[:3, :3]) - 1.0) / 2.0
     return float(np.linalg.norm(T[:3, 3] - U[:3, 3])) <= SAME_POSITION and \

@@ -40,24 +40,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .strokeplan import SAME_POSITION, MotionFailure, StrokeMotion, _near, checked_in
+from affpddl.semattach.strokeplan import (PHYSICS, SAME_POSITION, PhysicsFailure, StrokeMotion, checked_in,
+                                         near)
 
-PHYSICS = "physics"  # the motion a physics rejection names
 SETTLE = 0.2  # s of physics with the arm held before the first line (the bodies come to rest on their supports)
 SETTLE_AFTER = 0.5  # s after the last line (as the executor settles after a stroke)
 STROKE_SPEED = 0.06  # m/s of the contact along a stroke (affpddl.sim.strokes runs the planned stroke so)
 TIP = math.radians(20.0)  # a body whose vertical axis turned more than this has tipped
 FALL = 0.05  # m: a body this much lower than where it settled has fallen off its support
-
-
-class PhysicsFailure(MotionFailure):
-    """A stroke physics defeated: `detail` says what happened (MotionFailure's fields; `motion` is "physics")."""
-
-    def __str__(self) -> str:
-        return f"physics: {self.detail} ({self.what})"
-
-    def as_dict(self) -> dict:
-        return {"motion": PHYSICS, "of": self.what, "detail": self.detail, "check": "physics"}
 
 
 @dataclass(frozen=True)
@@ -66,6 +56,11 @@ class Rollout:
 
     failure: PhysicsFailure | None
     final: tuple[float, float, float] | None
+
+
+def factory(on: bool):
+    """What the commands give `backend_for(..., physics=)` for `--physics-check` `on`: PhysicsCheck, else None."""
+    return PhysicsCheck if on else None
 
 
 class PhysicsCheck:
@@ -163,9 +158,9 @@ def _same_stroke(robot, a: StrokeMotion, b: StrokeMotion) -> bool:
     (module docstring)."""
     if (a.pre is None) != (b.pre is None) or not checked_in(a, b.poses, b.held):
         return False
-    if not (_near(a.G, b.G) and _near(a.end, b.end)):
+    if not (near(a.G, b.G) and near(a.end, b.end)):
         return False
-    return a.pre is None or _near(robot.fk(a.pre), robot.fk(b.pre))
+    return a.pre is None or near(robot.fk(a.pre), robot.fk(b.pre))
 
 
 def _approach_speed() -> float:
