@@ -36,7 +36,7 @@ from affpddl.semattach.grasps import contact_frame, grasp_poses, tip_frame  # no
 from affpddl.semattach.judge import judge  # noqa: E402
 from affpddl.semattach.kinematics.frames import coal_tf, se3  # noqa: E402
 from affpddl.semattach.kinematics.ik import Solver, Stats  # noqa: E402
-from affpddl.semattach.prototype import _LinkScene, _link, prototype  # noqa: E402
+from affpddl.semattach.prototype import LinkScene, link_shape, prototype  # noqa: E402
 from affpddl.semattach.kinematics import RobotModel, coal  # noqa: E402
 from affpddl.semattach.shapes import analyse_parts, clear_cache, describe_tool, fit_superquadric  # noqa: E402
 from affpddl.semattach.shapes.parts import union_primitives  # noqa: E402
@@ -112,9 +112,9 @@ class Raw:
         self.bidx = np.array([j.idx_q for j in joints if j.nq == 1])
         self.lo, self.hi = self.m.lowerPositionLimit[self.bidx], self.m.upperPositionLimit[self.bidx]
         # distance queries: the prototype's capsule link at the channel's mouth against the robot's obstacles
-        shape, M = _link("capsule", 0.1, 0.08, 0.3, 0.031)
+        shape, M = link_shape("capsule", 0.1, 0.08, 0.3, 0.031)
         self.link, self.link_tf = shape, coal_tf(T(0.9, 0.0, 0.84) @ M)
-        self.items = [(s, tf) for _, s, tf in _LinkScene(r, None, (), Stats()).items] or \
+        self.items = [(s, tf) for _, s, tf in LinkScene(r, None, (), Stats()).items] or \
             [(coal.Box(0.6, 0.01, 0.1), coal_tf(T(1.25, 0.055, 0.8)))]
         self.req, self.res = coal.DistanceRequest(), coal.DistanceResult()
 
@@ -193,10 +193,10 @@ def overhead_rows() -> list[tuple[str, Callable, Callable | None]]:
     q = chan.neutral()
     rows.append(("Solver.collides (channel scene)", lambda: svc.collides(q), lambda: raw_chan.collisions(1)))
 
-    sc = _LinkScene(chan, None, (), Stats())
-    shape, M = _link("capsule", 0.1, 0.08, 0.3, 0.031)
+    sc = LinkScene(chan, None, (), Stats())
+    shape, M = link_shape("capsule", 0.1, 0.08, 0.3, 0.031)
     Tw = T(0.9, 0.0, 0.84) @ M
-    rows.append(("_LinkScene.depth, capsule vs 3 boxes", lambda: sc.depth(shape, Tw, 0.002),
+    rows.append(("LinkScene.depth, capsule vs 3 boxes", lambda: sc.depth(shape, Tw, 0.002),
                  lambda: raw_chan.distances(3, transforms=1)))
 
     for name, r, raw, targets in (

@@ -2,6 +2,8 @@
 with which the robot reaches the hardest engage target, and the lever a side hold needs for it.
 
     prototype(robot, targets, contact=...)      -> Prototype   Δl, width, directions, the hardest target, reasons
+    link_shape(kind, width, height, length, tip_offset) -> (coal shape, placement in gripper_link): the added link
+    LinkScene(robot, scene, exclude, stats)     the scene the added link is checked against (`depth`)
 
 The conventions (tip, engage target, tool, prototype link, tool and contact frames) are affpddl.semattach.gripper's.
 
@@ -62,7 +64,7 @@ from .world import side_gap
 Scene = Sequence[tuple[str, object, np.ndarray]]
 
 
-class _LinkScene:
+class LinkScene:
     """The scene the added link is checked against: coal shapes at world poses, or a callable
     ``f(shape, pose_4x4) -> signed distance`` (negative: penetration)."""
 
@@ -117,7 +119,7 @@ def _side_of(T: np.ndarray) -> np.ndarray | None:
     return None if n < 1e-6 else np.array([-x[1] / n, x[0] / n, 0.0])
 
 
-def _link(kind: str, width: float, height: float, length: float, tip_offset: float):
+def link_shape(kind: str, width: float, height: float, length: float, tip_offset: float):
     """The added link as a coal shape and its placement in gripper_link coordinates: it spans x in
     [tip_offset, tip_offset + length] (a capsule's far cap ends at the contact point)."""
     if kind == "box":
@@ -267,7 +269,7 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
     t0 = spec.tip_offset
     w0 = float(spec.width if width0 is None else width0)
     h0 = float(spec.height if height0 is None else height0)
-    sc = _LinkScene(robot, collision, exclude, stats)
+    sc = LinkScene(robot, collision, exclude, stats)
     flip = np.eye(4) if CONTACTS[contact] > 0 else FLIP
     tips = [np.asarray(T, dtype=float) @ flip for T in targets]  # tip poses: x = approach axis
 
@@ -381,7 +383,7 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
             if n >= max_iter:
                 return wa, False, hits, f"the width did not converge in {max_iter} iterations"
             n += 1
-            shape, M = _link(link, wa, h0, dl_final, t0)
+            shape, M = link_shape(link, wa, h0, dl_final, t0)
             Tg = tips[kf] @ roll_T @ tx(-(t0 + dl_final))
             cd, hits_n = sc.depth(shape, Tg @ M, clearance) if dl_final > 0 else (0.0, [])
             hits = hits_n or hits
@@ -400,7 +402,7 @@ def prototype(robot: RobotModel, targets: Sequence[np.ndarray], *, contact: str 
     side_dir = _side_of(tips[kf])
     if q_free is not None and dl_final > 0 and CONTACTS[contact] > 0 and side_dir is not None:
         w_here, _, _, _ = width_loop(np.eye(4))
-        shape, M = _link(link, max(w_here, 2e-3), h0, dl_final, t0)
+        shape, M = link_shape(link, max(w_here, 2e-3), h0, dl_final, t0)
         gaps = sc.side_gaps(shape, tips[kf] @ tx(-(t0 + dl_final)) @ M, side_dir, CENTRING_REACH)
         shift = centring_shift(*gaps)
         if shift != 0.0:
