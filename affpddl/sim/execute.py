@@ -80,6 +80,7 @@ from affpddl.planner.regression import SearchLimit
 from affpddl.model.state import State
 from affpddl.semattach.backend import GeometricBackend
 from affpddl.semattach.contract import BOUNDEDNESS, POSE, PULL, PUSH
+from affpddl.semattach.strokeplan import near
 from affpddl.planner import ports as numbers
 from affpddl.sim.strokes import Stroking
 from affpddl.sim.taking import RETREAT, Taking
@@ -385,22 +386,11 @@ class Executor(Stroking, Taking):
         return ExecutionResult(ok, goals, runs, "" if ok else (runs[-1].failure or "a goal condition does not hold"))
 
 
-SAME_POSITION, SAME_ANGLE = 0.002, math.radians(1.0)  # a body this near where it was is where it was
-
-
 def _same_world(a: tuple, b: tuple) -> bool:
     """Two (bodies' poses, held body) readings of the simulated world are the same: the same body held, every
-    body within SAME_POSITION and SAME_ANGLE of where it was."""
+    body where it was within the tolerance a checked stroke's world is taken for the same in (strokeplan.near)."""
     (poses_a, held_a), (poses_b, held_b) = a, b
-    if held_a != held_b or set(poses_a) != set(poses_b):
-        return False
-    for name, T in poses_a.items():
-        U = poses_b[name]
-        c = (np.trace(T[:3, :3].T @ U[:3, :3]) - 1.0) / 2.0
-        if float(np.linalg.norm(T[:3, 3] - U[:3, 3])) > SAME_POSITION or \
-                math.acos(max(-1.0, min(1.0, c))) > SAME_ANGLE:
-            return False
-    return True
+    return held_a == held_b and set(poses_a) == set(poses_b) and all(near(T, poses_b[k]) for k, T in poses_a.items())
 
 
 def _matrix(pose) -> np.ndarray:
